@@ -124,3 +124,34 @@ def test_sha256_matches_hashlib(tmp_path):
 def test_missing_output_directory(tmp_path):
     with pytest.raises(OutputError, match="does not exist"):
         write_small(tmp_path / "no" / "e.h5")
+
+
+def test_partial_read_loads_only_named_datasets(tmp_path):
+    out = tmp_path / "e.h5"
+    res = small_result(n=4096)  # 2 x 2 x 4096 x 3 doubles: 393 kB per record array
+    write_small(out, n=4096)
+    art = read_artifact(out, "excite", only=("excite/force_3_n",))
+    np.testing.assert_array_equal(art.get("excite/force_3_n"), res["force_3_n"])
+    np.testing.assert_array_equal(art.get("excite/q_config_rad"), res["q_config_rad"])  # small
+    with pytest.raises(LookupError, match="accel_3_m_s2.*not loaded"):
+        art.get("excite/accel_3_m_s2")
+    # an unloaded dataset is still checked against the schema by rank
+    with h5py.File(out, "r+") as fh:
+        del fh["excite/accel_3_m_s2"]
+        fh["excite/accel_3_m_s2"] = np.zeros((2, 2, 4096 * 3))
+    with pytest.raises(DataFormatError, match="accel_3_m_s2.*expected 4 dimension"):
+        read_artifact(out, "excite", only=("excite/force_3_n",))
+
+
+def test_prefetched_hash_is_the_file_hash_and_follows_changes(tmp_path):
+    import hashlib
+
+    from rrrvib.io.provenance import prefetch_sha256
+
+    p = tmp_path / "blob.bin"
+    data = np.random.default_rng(1).bytes(3 << 20)
+    p.write_bytes(data)
+    prefetch_sha256(p)
+    assert file_sha256(p) == hashlib.sha256(data).hexdigest()
+    p.write_bytes(data[:-1])  # changed after the prefetch: hashed again
+    assert file_sha256(p) == hashlib.sha256(data[:-1]).hexdigest()

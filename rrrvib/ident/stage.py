@@ -16,8 +16,8 @@ STAGE = "identify"
 
 
 def read_input(path) -> Artifact:
-    """The identify stage's input: an excitation dataset."""
-    return read_artifact(path, "excite")
+    """The identify stage's input: an excitation dataset (the force and accelerometer records)."""
+    return read_artifact(path, "excite", only=("excite/force_3_n", "excite/accel_3_m_s2"))
 
 
 def excitation_arrays(art: Artifact) -> dict:

@@ -16,10 +16,12 @@ import numpy as np
 
 from ..errors import DataFormatError, OutputError
 from .atomic import atomic_path
-from .provenance import FORMAT_VERSION, check_upstream, provenance_attrs
-from .schema import SCHEMAS, Field
+from .provenance import (FORMAT_VERSION, check_upstream, prefetch_sha256, prefetch_upstream,
+                         provenance_attrs)
+from .schema import SCHEMAS, Field, Unloaded
 
 _COMPRESS_MIN_BYTES = 1 << 20
+_ALWAYS_LOAD_BYTES = 1 << 16  # datasets below this size are loaded even by a partial read
 
 
 @dataclass
@@ -45,6 +47,8 @@ class Artifact:
             if part.startswith("@"):
                 return node["@attrs"][part[1:]]
             node = node[part]
+        if isinstance(node, Unloaded):
+            raise LookupError(f"{self.path}: dataset '{key}' was not loaded (read_artifact only=)")
         return node
 
 
@@ -98,17 +102,24 @@ def write_artifact(path, stage: str, data: dict, *, config_text: str, seed: int,
     return Path(path)
 
 
-def _read_tree(group: h5py.Group) -> dict:
+def _wanted(name: str, only) -> bool:
+    return only is None or any(name == k or name.startswith(k + "/") for k in only)
+
+
+def _read_tree(group: h5py.Group, only=None) -> dict:
     out: dict = {"@attrs": {k: _attr(v) for k, v in group.attrs.items()}}
     for key in group:
         item = group.get(key)
+        name = f"{group.name.rstrip('/')}/{key}"
         if item is None:  # a damaged or dangling link
-            raise DataFormatError(f"object '{group.name.rstrip('/')}/{key}' cannot be opened")
+            raise DataFormatError(f"object '{name}' cannot be opened")
         if isinstance(item, h5py.Group):
-            out[key] = _read_tree(item)
+            out[key] = _read_tree(item, only)
         elif item.dtype.kind == "O" or h5py.check_string_dtype(item.dtype) is not None:
             val = item.asstr()[()]
             out[key] = val if isinstance(val, str) else np.asarray(val, dtype=str)
+        elif item.nbytes >= _ALWAYS_LOAD_BYTES and not _wanted(name.lstrip("/"), only):
+            out[key] = Unloaded(tuple(item.shape), item.dtype)
         else:
             out[key] = item[()]
     return out
@@ -128,10 +139,14 @@ def root_attrs(path) -> dict:
         return {k: _attr(v) for k, v in fh.attrs.items()}
 
 
-def read_artifact(path, stage: str, *, check_provenance: bool = True) -> Artifact:
-    """Open, fully load and validate an artifact of ``stage``.
+def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None) -> Artifact:
+    """Open, load and validate an artifact of ``stage``.
 
-    Raises :class:`DataFormatError` naming the file and the field on any problem.
+    ``only``, if given, names the datasets (or groups, ``"excite/force_3_n"``, ``"frf"``) to
+    load; other large datasets are checked against the schema by shape and dtype and left on
+    disk (:class:`~rrrvib.io.schema.Unloaded`). The file's own hash and those of its recorded
+    inputs are computed in the background meanwhile. Raises :class:`DataFormatError` naming
+    the file and the field on any problem.
     """
     path = Path(path)
     if not path.exists():
@@ -144,7 +159,10 @@ def read_artifact(path, stage: str, *, check_provenance: bool = True) -> Artifac
         with h5py.File(path, "r") as fh:
             attrs = {k: _attr(v) for k, v in fh.attrs.items()}
             _check_root(path, attrs, stage)
-            data = _read_tree(fh)
+            prefetch_sha256(path)  # the next stage records it as its input
+            if check_provenance:
+                prefetch_upstream(attrs)
+            data = _read_tree(fh, None if only is None else tuple(k.strip("/") for k in only))
     except DataFormatError as exc:
         text = str(exc)
         raise DataFormatError(text if text.startswith(f"{path}:") else f"{path}: {text}") from None
@@ -208,6 +226,14 @@ def validate_tree(tree: dict, stage: str, source: str) -> None:
 def _check_field(source: str, key: str, value, fld: Field) -> None:
     if value is None or isinstance(value, dict):
         raise DataFormatError(f"{source}: missing dataset '{key}'")
+    if isinstance(value, Unloaded):  # left on disk: dtype and rank only
+        if fld.kind == "str" or value.dtype.kind not in fld.kind:
+            raise DataFormatError(
+                f"{source}: dataset '{key}' has dtype {value.dtype}, expected kind '{fld.kind}'")
+        if fld.ndim is not None and len(value.shape) != fld.ndim:
+            raise DataFormatError(f"{source}: dataset '{key}' has shape {value.shape}, "
+                                  f"expected {fld.ndim} dimension(s)")
+        return
     if fld.kind == "str":
         if not isinstance(value, (str, np.ndarray)) or (
                 isinstance(value, np.ndarray) and value.dtype.kind not in "UO"):

@@ -6,6 +6,8 @@ import datetime as _dt
 import hashlib
 import json
 import os
+import threading
+from concurrent.futures import Future
 from pathlib import Path
 
 from .. import __version__
@@ -14,13 +16,64 @@ from ..errors import ProvenanceError
 FORMAT_VERSION = 1
 
 
-def file_sha256(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
+def _sha256_now(path: str | Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+_PENDING: dict[tuple, Future] = {}
+_PENDING_LOCK = threading.Lock()
+
+
+def _file_key(path: str | Path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (os.path.realpath(path), st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def prefetch_sha256(path: str | Path) -> None:
+    """Start hashing ``path`` in a background thread; :func:`file_sha256` collects the result.
+
+    Reading and hashing release the GIL, so the hash of a large input costs no wall time while
+    the stage loads and processes it. A file changed since (other inode, size or mtime) is
+    hashed again.
+    """
+    key = _file_key(path)
+    if key is None:
+        return
+    with _PENDING_LOCK:
+        if key in _PENDING:
+            return
+        fut: Future = Future()
+        _PENDING[key] = fut
+
+    def work():
+        try:
+            fut.set_result(_sha256_now(key[0]))
+        except BaseException as exc:  # noqa: BLE001 - re-raised by file_sha256
+            fut.set_exception(exc)
+
+    threading.Thread(target=work, name="sha256", daemon=True).start()
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex sha256 of a file's bytes (the prefetched hash when :func:`prefetch_sha256` ran)."""
+    key = _file_key(path)
+    with _PENDING_LOCK:
+        fut = _PENDING.get(key) if key is not None else None
+    if fut is not None:
+        try:
+            digest = fut.result()
+        except OSError:
+            digest = None
+        if digest is not None and _file_key(path) == key:
+            return digest
+    return _sha256_now(path)
 
 
 def provenance_attrs(stage: str, config_text: str, seed: int, inputs: dict[str, Path]) -> dict:
@@ -48,6 +101,14 @@ def recorded_inputs(attrs: dict) -> dict:
     if not isinstance(record, dict):
         return {}
     return {str(k): v for k, v in record.items() if isinstance(v, dict)}
+
+
+def prefetch_upstream(attrs: dict) -> None:
+    """Start hashing the recorded inputs of an artifact (see :func:`check_upstream`)."""
+    for rec in recorded_inputs(attrs).values():
+        src = Path(str(rec.get("path", "")))
+        if str(src) and src.is_file():
+            prefetch_sha256(src)
 
 
 def check_upstream(path: str | Path, attrs: dict) -> None:

@@ -23,6 +23,18 @@ class Field:
 
 
 @dataclass(frozen=True)
+class Unloaded:
+    """A dataset a partial read left on disk: its shape and dtype only."""
+
+    shape: tuple
+    dtype: np.dtype
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+
+@dataclass(frozen=True)
 class Schema:
     fields: tuple[Field, ...]
     axes_key: str | None = None
@@ -33,7 +45,7 @@ def _get(tree, key):
     node = tree
     for part in key.split("/"):
         node = node[part]
-    return np.asarray(node)
+    return node if isinstance(node, Unloaded) else np.asarray(node)
 
 
 def _check_excite(tree: dict, source: str) -> None:
@@ -49,7 +61,7 @@ def _check_excite(tree: dict, source: str) -> None:
     for key in ("force_3_n", "accel_3_m_s2", "encoder_rad"):
         if key not in ex:
             continue
-        shape = np.shape(ex[key]) if isinstance(ex[key], np.ndarray) else ()
+        shape = tuple(ex[key].shape) if isinstance(ex[key], (np.ndarray, Unloaded)) else ()
         if len(shape) != 4 or shape[:2] != expect or shape[3] != 3:
             raise DataFormatError(
                 f"{source}: dataset 'excite/{key}' has shape {shape}, expected "
