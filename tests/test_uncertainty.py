@@ -95,3 +95,30 @@ def test_bad_inputs(family):
         relative_error(f, H, H[0])
     with pytest.raises(ValueError, match="empty"):
         nominal_model(f, [])
+
+
+def test_weight_jacobian_matches_central_differences():
+    """The analytic d log|W_m(jw)| / d theta of the shape fit against central differences of
+    log|W_m(jw)| evaluated from the transfer function itself (python-control)."""
+    from rrrvib.ident.uncertainty import _logmag_jacobian, _weight_tf
+
+    order, n_peaks = 2, 2
+    w = 2 * np.pi * np.geomspace(2.0, 400.0, 300)
+    theta = np.array([np.log(0.3), np.log(60.0), np.log(900.0), np.log(20.0), np.log(1500.0),
+                      np.log(2 * np.pi * 28.0), np.log(0.04), np.log(6.0),
+                      np.log(2 * np.pi * 180.0), np.log(0.02), np.log(3.0)])
+
+    def logmag(th):
+        b = th[1 + 2 * order:].reshape(n_peaks, 3)
+        bumps = list(zip(np.exp(b[:, 0]), np.exp(b[:, 1]), np.exp(b[:, 1] + b[:, 2])))
+        W = _weight_tf(np.exp(th[0]), np.exp(th[1:1 + order]), np.exp(th[1 + order:1 + 2 * order]),
+                       bumps)
+        return np.log(np.abs(W(1j * w)))
+
+    J = _logmag_jacobian(theta, w, order, n_peaks)
+    h = 1e-6
+    J_fd = np.stack([(logmag(theta + h * e) - logmag(theta - h * e)) / (2 * h)
+                     for e in np.eye(theta.size)], axis=1)
+    assert J.shape == (w.size, theta.size)
+    assert np.max(np.abs(J - J_fd)) <= 1e-6 * max(1.0, np.max(np.abs(J_fd)))
+    assert np.max(np.abs(J_fd)) > 1.0  # the resonant columns are not trivially small

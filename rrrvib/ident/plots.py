@@ -8,14 +8,41 @@ import numpy as np
 
 from .uncertainty import frequency_response
 
+#: Fixed margins (figure fractions) of the two-panel and the one-panel figures: a layout engine
+#: (``tight_layout``) measures every tick label of every axis and costs more than the drawing.
+_MARGINS_2 = dict(left=0.13, right=0.97, bottom=0.09, top=0.92, hspace=0.08)
+_MARGINS_1 = dict(left=0.11, right=0.97, bottom=0.15, top=0.87)
+#: Log-frequency bins of the drawn curves: about one per pixel column of a 7-inch, 110 dpi axis.
+_N_BINS = 600
 
-def _plt():
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _figure(figsize, nrows: int = 1):
+    """A figure outside pyplot (no figure manager, nothing to close), Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    return plt
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, 1, sharex=True)
+    fig.subplots_adjust(**(_MARGINS_2 if nrows == 2 else _MARGINS_1))
+    return fig, axes
+
+
+def _bin_starts(f, n_bins: int) -> np.ndarray:
+    """First index of every non-empty one of ``n_bins`` log-spaced bins of the ascending ``f``."""
+    edges = np.geomspace(f[0], f[-1] * (1 + 1e-12), n_bins + 1)
+    bins = np.clip(np.searchsorted(edges, f, side="right") - 1, 0, n_bins - 1)
+    return np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+
+
+def _envelope(starts, v) -> np.ndarray:
+    """Indices of the extremes of ``v`` in the bins beginning at ``starts`` (and both ends)."""
+    lo = np.minimum.reduceat(np.where(np.isfinite(v), v, np.inf), starts)
+    hi = np.maximum.reduceat(np.where(np.isfinite(v), v, -np.inf), starts)
+    seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, v.size]))
+    keep = (v == lo[seg]) | (v == hi[seg])
+    keep[[0, -1]] = True
+    return np.flatnonzero(keep)
 
 
 def envelope_indices(f, values, n_bins: int = 1200) -> np.ndarray:
@@ -23,89 +50,100 @@ def envelope_indices(f, values, n_bins: int = 1200) -> np.ndarray:
     frequency bins: the curve drawn through them looks the same at screen resolution as the
     full one (every peak kept), at a fraction of the points."""
     f = np.asarray(f, float)
-    v = np.asarray(values, float)
     if f.size <= 2 * n_bins:
         return np.arange(f.size)
-    edges = np.geomspace(f[0], f[-1] * (1 + 1e-12), n_bins + 1)
-    bins = np.clip(np.searchsorted(edges, f, side="right") - 1, 0, n_bins - 1)
-    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-    lo = np.minimum.reduceat(np.where(np.isfinite(v), v, np.inf), starts)
-    hi = np.maximum.reduceat(np.where(np.isfinite(v), v, -np.inf), starts)
-    keep = np.zeros(f.size, bool)
-    seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, f.size]))
-    keep |= v == lo[seg]
-    keep |= v == hi[seg]
-    keep[[0, -1]] = True
-    return np.flatnonzero(keep)
+    return _envelope(_bin_starts(f, n_bins), np.asarray(values, float))
+
+
+def _joined(f, curves, n_bins: int = _N_BINS):
+    """The rows of ``curves`` (n, nf) over ``f`` as one NaN-separated polyline (one artist
+    instead of n), each row through its bin extremes (:func:`envelope_indices`)."""
+    f = np.asarray(f, float)
+    curves = np.asarray(curves, float)
+    starts = _bin_starts(f, n_bins) if f.size > 2 * n_bins else None
+    xs, ys = [], []
+    for v in curves:
+        i = np.arange(f.size) if starts is None else _envelope(starts, v)
+        xs += [f[i], [np.nan]]
+        ys += [v[i], [np.nan]]
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+def _grid(*axes) -> None:
+    """Major and minor grid of log-frequency axes, plain-number frequency labels. The minor
+    grid is one line collection per axis and no minor Tick is made (each is five artists; on
+    three decades they cost more than the curves), and the labels need no mathtext."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+
+    for ax in axes:
+        ax.grid(True, which="major", alpha=0.3)
+        lo, hi = ax.get_xlim()
+        ax.set_xlim(lo, hi)
+        dec = 10.0 ** np.arange(np.floor(np.log10(lo)), np.ceil(np.log10(hi)) + 1)
+        x = (dec[:, None] * np.arange(2, 10)[None, :]).ravel()
+        x = x[(x > lo) & (x < hi)]
+        seg = np.stack([np.stack([x, np.zeros_like(x)], 1), np.stack([x, np.ones_like(x)], 1)], 1)
+        ax.add_collection(LineCollection(seg, colors="#b0b0b0", linewidths=0.6, alpha=0.3,
+                                         transform=ax.get_xaxis_transform(), zorder=0.5),
+                          autolim=False)
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_major_locator(MaxNLocator(7, steps=[1, 2, 2.5, 5, 10]))
 
 
 def write_identify_figures(res: dict, out_dir) -> list[Path]:
     """Write fig08_filter.png, fig09_frf_<axis>.png and coherence_<axis>.png into ``out_dir``."""
     from scipy.signal import sosfreqz
 
-    plt = _plt()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     filt = res["filter"]
     fs = filt["fs_hz"]
     w, h = sosfreqz(filt["sos"], worN=np.geomspace(0.1, fs / 2 * 0.999, 2000), fs=fs)
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    fig, (ax1, ax2) = _figure((7, 5), 2)
     ax1.semilogx(w, 20 * np.log10(np.maximum(np.abs(h), 1e-12)))
     ax1.set_ylabel("magnitude [dB]")
     ax1.set_ylim(-100, 10)
-    ax1.grid(True, which="both", alpha=0.3)
     ax2.semilogx(w, np.degrees(np.unwrap(np.angle(h))))
     ax2.set_ylabel("phase [deg]")
     ax2.set_xlabel("frequency [Hz]")
-    ax2.grid(True, which="both", alpha=0.3)
+    _grid(ax1, ax2)
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
-    paths.append(_save(fig, out_dir / "fig08_filter.png", plt))
+    paths.append(_save(fig, out_dir / "fig08_filter.png"))
     f = res["freq_hz"]
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
     for a, axis in enumerate(res["axes"]):
         ch = "xyz".index(axis)
         ax_res = res[axis]
-        fig, (m_ax, p_ax) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-        for c in range(res["H"].shape[0]):
-            Hc = res["H"][c, a, ch]
-            mag = 20 * np.log10(np.abs(Hc))
-            ph = np.degrees(np.angle(Hc))
-            i = envelope_indices(f, mag)
-            m_ax.semilogx(f[i], mag[i], color="0.6", lw=0.5)
-            i = envelope_indices(f, ph)
-            p_ax.semilogx(f[i], ph[i], color="0.6", lw=0.5)
-            Gf = frequency_response(ax_res["models"][c], f_model)
-            m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gf)), color="C0", lw=0.8)
+        H = res["H"][:, a, ch]
+        fig, (m_ax, p_ax) = _figure((7, 6), 2)
+        m_ax.semilogx(*_joined(f, 20 * np.log10(np.abs(H))), color="0.6", lw=0.5)
+        p_ax.semilogx(*_joined(f, np.degrees(np.angle(H))), color="0.6", lw=0.5)
+        fits = [20 * np.log10(np.abs(frequency_response(m, f_model))) for m in ax_res["models"]]
+        m_ax.semilogx(*_joined(f_model, fits), color="C0", lw=0.8)
         Gn = frequency_response(ax_res["G_nom"], f_model)
         m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gn)), color="C3", lw=1.5, label="nominal")
         m_ax.legend(loc="lower right")
         m_ax.set_ylabel(f"|p̈{axis}/f{axis}| [dB (m/s²)/N]")
         p_ax.set_ylabel("phase [deg]")
         p_ax.set_xlabel("frequency [Hz]")
-        for ax in (m_ax, p_ax):
-            ax.grid(True, which="both", alpha=0.3)
+        _grid(m_ax, p_ax)
         fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
-        paths.append(_save(fig, out_dir / f"fig09_frf_{axis}.png", plt))
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for c in range(res["H"].shape[0]):
-            coh = res["coherence"][c, a, ch]
-            i = envelope_indices(f, coh)
-            ax.semilogx(f[i], coh[i], color="C0", lw=0.5)
+        paths.append(_save(fig, out_dir / f"fig09_frf_{axis}.png"))
+        fig, ax = _figure((7, 3.5))
+        ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
         ax.set_ylim(0, 1.05)
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("coherence")
-        ax.grid(True, which="both", alpha=0.3)
+        _grid(ax)
         fig.suptitle(f"Coherence of p̈{axis}/f{axis}")
-        paths.append(_save(fig, out_dir / f"coherence_{axis}.png", plt))
+        paths.append(_save(fig, out_dir / f"coherence_{axis}.png"))
     return paths
 
 
-def _save(fig, path: Path, plt) -> Path:
+def _save(fig, path: Path) -> Path:
     from ..io.byproducts import save_figure
 
-    fig.tight_layout()
-    try:
-        return save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    return save_figure(fig, path, dpi=110)

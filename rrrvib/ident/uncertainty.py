@@ -118,6 +118,32 @@ def _weight_tf(k, z, p, bumps=()):
     return control.tf(num, den)
 
 
+def _logmag_jacobian(theta, w, order: int, n_peaks: int) -> np.ndarray:
+    """``d log|W(j w)| / d theta`` of the weight parametrisation in
+    :func:`multiplicative_uncertainty`: ``theta = (log k, log z_i, log p_i, (log w0, log zeta_p,
+    log(zeta_z / zeta_p)) per resonant section)``, shape (w.size, theta.size)."""
+    J = np.empty((w.size, theta.size))
+    J[:, 0] = 1.0
+    for i in range(order):
+        for col, sign in ((1 + i, -1.0), (1 + order + i, 1.0)):
+            q = (w / np.exp(theta[col])) ** 2
+            J[:, col] = sign * q / (1.0 + q)
+    bp = theta[1 + 2 * order:].reshape(n_peaks, 3)
+    for i, (lw0, lzp, lr) in enumerate(bp):
+        zp = np.exp(lzp)
+        zz = zp * np.exp(lr)
+        x2 = (w / np.exp(lw0)) ** 2
+        re = 1.0 - x2
+        dz = re ** 2 + 4 * zz ** 2 * x2
+        dp = re ** 2 + 4 * zp ** 2 * x2
+        tz, tp = 4 * zz ** 2 * x2 / dz, 4 * zp ** 2 * x2 / dp
+        col = 1 + 2 * order + 3 * i
+        J[:, col] = 2 * re * x2 * (1.0 / dz - 1.0 / dp) - tz + tp
+        J[:, col + 1] = tz - tp
+        J[:, col + 2] = tz
+    return J
+
+
 def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int = 2,
                                n_peaks: int = 2, under_penalty: float = 10.0,
                                n_fit: int = 400):
@@ -223,6 +249,10 @@ def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int =
         r = logmag(theta) - leb
         return np.where(r < 0, under_penalty * r, r)
 
+    def jac(theta):
+        return _logmag_jacobian(theta, wb, order, n_peaks) * np.where(
+            logmag(theta) < leb, under_penalty, 1.0)[:, None]
+
     corners = np.geomspace(wb[0], wb[-1], 2 * order + 2)[1:-1]
     base = np.median(leb)
     peaks = []
@@ -238,7 +268,7 @@ def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int =
     theta0 = np.concatenate(([base], np.log(corners[0::2]), np.log(corners[1::2]),
                              np.asarray(peaks, dtype=float).ravel()))
     if theta0.size > 1:
-        theta = least_squares(resid, theta0, method="trf", max_nfev=100).x
+        theta = least_squares(resid, theta0, jac=jac, method="trf", max_nfev=100).x
     else:
         theta = np.array([np.max(leb)])
     lk, z, p, bumps = unpack(theta)
