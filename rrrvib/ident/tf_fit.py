@@ -277,22 +277,16 @@ def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=Non
         return b, c, np.exp(uv[:, 0]), np.exp(uv[:, 1])
 
     xb = x[:, None] ** np.arange(nb + 1)[None, :]
-    logH = np.log(H / delay_phase)
-
-    def model_log(theta):
-        b, c, wn, z = unpack(theta)
-        B = xb @ b
-        logA = np.zeros_like(x)
-        for ci in c:
-            logA = logA + np.log(x + ci)
-        for wi, zi in zip(wn, z):
-            logA = logA + np.log(x * x + 2 * zi * wi * x + wi * wi)
-        return B, np.log(B) - logA
-
     def resid(theta):
-        _, lg = model_log(theta)
-        e = lg - logH
-        e = e.real + 1j * np.angle(np.exp(1j * e.imag))
+        # log(G / H) as one logarithm of the ratio: the principal value is the phase error
+        # wrapped to (-pi, pi], the log-magnitude error is exact
+        b, c, wn, z = unpack(theta)
+        A = Hc.copy()
+        for ci in c:
+            A *= x + ci
+        for wi, zi in zip(wn, z):
+            A *= x * x + 2 * zi * wi * x + wi * wi
+        e = np.log((xb @ b) / A)
         return np.concatenate((w * e.real, w * e.imag))
 
     def jac(theta):

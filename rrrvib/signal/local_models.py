@@ -122,7 +122,7 @@ def _interior_fits_lpm(lo, hi, R, order, U, Y):
                               np.ascontiguousarray(Y, complex), int(lo), int(hi), int(R),
                               int(order), np.ascontiguousarray(q))
     sigma2 = rss / (nlines - 2 * (order + 1))
-    return H, sigma2, np.repeat(inv00[:, None], Y.shape[1], axis=1)
+    return H, sigma2, np.broadcast_to(inv00[:, None], (inv00.size, Y.shape[1]))
 
 
 def _interior_fits_qr(lo, hi, R, order, U, y):
@@ -184,10 +184,11 @@ def _local_fits(k, centre, idx, R, order, U, Y, rational):
     H = np.empty((nb, p), dtype=complex)
     sigma2 = np.empty((nb, p))
     inv00 = np.empty((nb, p))
-    inner = np.flatnonzero(centre == k)
+    inner = np.flatnonzero(centre == k)  # a contiguous run: windows shift only at the edges
     if inner.size and not rational:
         lo, hi = k[inner[0]], k[inner[-1]]
-        H[inner], sigma2[inner], inv00[inner] = _interior_fits_lpm(lo, hi, R, order, U, Y)
+        run = slice(inner[0], inner[-1] + 1)
+        H[run], sigma2[run], inv00[run] = _interior_fits_lpm(lo, hi, R, order, U, Y)
     for j in range(p):
         if inner.size and rational:
             lo, hi = k[inner[0]], k[inner[-1]]
@@ -201,7 +202,7 @@ def _local_fits(k, centre, idx, R, order, U, Y, rational):
 
 def _finish(k, df, U, idx, H, sigma2, inv00, squeeze):
     var = sigma2 * inv00
-    suu = np.mean(np.abs(U[idx]) ** 2, axis=1)
+    suu = np.mean((U.real ** 2 + U.imag ** 2)[idx], axis=1)
     sig_pow = np.abs(H) ** 2 * suu[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         coh = sig_pow / (sig_pow + sigma2)
