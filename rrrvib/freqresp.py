@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import control as ct
 
-__all__ = ["freqresp_points", "ss_matrices", "is_discrete"]
+__all__ = ["freqresp_points", "freqresp_evaluator", "ss_matrices", "is_discrete"]
 
 
 def ss_matrices(sys):
@@ -41,23 +41,49 @@ def freqresp_points(sys, freq_hz) -> np.ndarray:
     -------
     ndarray, complex, shape (nf,)
     """
-    f = np.asarray(freq_hz, float)
+    return freqresp_evaluator(sys)(freq_hz)
+
+
+def freqresp_evaluator(sys):
+    """``f -> freqresp_points(sys, f)`` with the model decomposed once (for repeated calls).
+
+    The values are the same, bit for bit, as those of :func:`freqresp_points`.
+    """
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise ValueError(f"expected a SISO system, got {sys.noutputs}x{sys.ninputs}")
-    x = (np.exp(2j * np.pi * f * sys.dt) if is_discrete(sys) else 2j * np.pi * f)
+    discrete = is_discrete(sys)
+    dt = sys.dt
+
+    def points(f):
+        return np.exp(2j * np.pi * f * dt) if discrete else 2j * np.pi * f
+
     if isinstance(sys, ct.TransferFunction):
         num, den = np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
-        return np.polyval(num, x) / np.polyval(den, x)
+
+        def tf_eval(freq_hz):
+            x = points(np.asarray(freq_hz, float))
+            return np.polyval(num, x) / np.polyval(den, x)
+        return tf_eval
     A, B, C, D = ss_matrices(sys)
     n = A.shape[0]
+    d = D[0, 0]
     if n == 0:
-        return np.full(f.shape, D[0, 0], complex)
+        return lambda freq_hz: np.full(np.asarray(freq_hz, float).shape, d, complex)
     # Balance and diagonalise once when well conditioned; fall back to batched solves.
     lam, V = np.linalg.eig(A)
     if np.linalg.cond(V) < 1e8:
         bt = np.linalg.solve(V, B[:, 0])
-        ct_ = C[0] @ V
-        return D[0, 0] + ((ct_ * bt)[None, :] / (x[:, None] - lam[None, :])).sum(axis=1)
-    M = x[:, None, None] * np.eye(n)[None] - A[None]
-    sol = np.linalg.solve(M, np.broadcast_to(B[:, :1], (f.size, n, 1)))
-    return D[0, 0] + (C[0][None, :] @ sol)[:, 0, 0]
+        w = C[0] @ V * bt
+
+        def modal(freq_hz):
+            x = points(np.asarray(freq_hz, float))
+            return d + (w[None, :] / (x[:, None] - lam[None, :])).sum(axis=1)
+        return modal
+
+    def solve(freq_hz):
+        f = np.asarray(freq_hz, float)
+        x = points(f)
+        M = x[:, None, None] * np.eye(n)[None] - A[None]
+        sol = np.linalg.solve(M, np.broadcast_to(B[:, :1], (f.size, n, 1)))
+        return d + (C[0][None, :] @ sol)[:, 0, 0]
+    return solve

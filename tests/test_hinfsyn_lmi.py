@@ -210,3 +210,26 @@ def test_mission_plant_lmi_controller_within_one_percent_of_riccati_controller()
     n_r = hinf_norm(closed_loop(gp, K_r, 1, 1))[0]
     assert verify_controller(gp, K_l, 1, 1, n_l * (1 + 1e-3))["ok"]
     assert abs(n_l / n_r - 1) <= 0.01, (n_l, n_r)
+
+
+def test_projected_blocks_equal_the_projected_lmis():
+    # the blocks of the structured solver against ga_lmis_np evaluated at random X, Y, gamma
+    from rrrvib.synth.lmi import _EPS, _Projected
+    from rrrvib.synth.lmi_blocks import ga_lmis_np
+    from rrrvib.synth.plant_checks import partition_plant
+
+    P, ny, nu = compleib("AC4")
+    p = partition_plant(P, ny, nu)
+    pr = _Projected(p)
+    m = 2 * pr.nt + 1
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(m)
+    X, Y = pr.XY(x)
+    ref = ga_lmis_np(p, X, Y, x[-1])
+    blocks = pr.ga_blocks(m, gamma_idx=m - 1)
+    assert len(blocks) == 2
+    for blk, L in zip(blocks, ref):
+        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
+    fixed = pr.ga_blocks(m, gamma=0.8)
+    for blk, L in zip(fixed, ga_lmis_np(p, X, Y, 0.8)):
+        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)

@@ -52,6 +52,14 @@ class Artifact:
         return node
 
 
+@dataclass(frozen=True)
+class Copied(Unloaded):
+    """A dataset that :func:`write_artifact` copies as stored (chunks, filters) from ``source``."""
+
+    source: str = ""
+    name: str = ""
+
+
 def _worth_compressing(arr: np.ndarray, sample_bytes: int = 1 << 20) -> bool:
     """Whether gzip (level 1, byte shuffle) shrinks a sample of ``arr`` below 80 %.
 
@@ -75,6 +83,9 @@ def _write_tree(group: h5py.Group, tree: dict) -> None:
             _write_tree(group.create_group(key), value)
         elif isinstance(value, str):
             group.create_dataset(key, data=value, dtype=h5py.string_dtype())
+        elif isinstance(value, Copied):  # HDF5 object copy: no decompression, no re-encoding
+            with h5py.File(value.source, "r") as src:
+                src.copy(src[value.name], group, name=key)
         else:
             arr = np.asarray(value)
             if arr.dtype.kind == "U":

@@ -1,4 +1,4 @@
-"""General H-infinity output-feedback synthesis by LMIs (cvxpy + Clarabel), verified independently.
+"""General H-infinity output-feedback synthesis by LMIs, verified independently.
 
 The entry point :func:`hinfsyn_lmi` has the call and return conventions of ``control.hinfsyn``
 and works where the Riccati formulae do not (``D12``/``D21`` rank deficient, ``D21 = 0``,
@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import time
 
-import cvxpy as cp
 import numpy as np
 from control import StateSpace
 
 from .lmi_blocks import (ga_bases, ga_lmis, ga_lmis_np, hinf_lmi, lmi_regions, region_lmi,
                          sgc_affine, sgc_fixed_lyapunov, sgc_variables)
 from .plant_checks import SynthesisError, check_plant, partition_plant
-from .sdp import LMIBlock, SDPFailure, dense_terms, solve_sdp
+from .sdp import LMIBlock, SDPFailure, solve_sdp
 from .reconstruct import balance_plant, loop_shift_controller, sgc_controller, unscale_controller
 from .verify import bilinear_c2d, bilinear_d2c, closed_loop, verify_controller
 
@@ -30,10 +29,10 @@ _SIZE_SLACK = 3.0
 _BACKOFF_RETRIES = (3.0, 10.0)
 #: Status recorded when the SDP solver stops with an error (e.g. Clarabel NumericalError).
 _SOLVER_ERROR = "solver_error"
-_INFEASIBLE = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+_INFEASIBLE = ("infeasible", "infeasible_inaccurate")     # cvxpy statuses
 _VERBOSE = False
 #: Relative accuracy of the interior-point steps.
-_IPM_TOL = {"gamma": 1e-7, "size": 1e-6, "margin": 1e-6, "controller": 1e-7}
+_IPM_TOL = {"gamma": 1e-6, "size": 1e-3, "margin": 1e-4, "controller": 1e-6}
 
 
 def _solve(p, regions, stage, gamma, t_bound, solver_opts):
@@ -45,6 +44,8 @@ def _solve(p, regions, stage, gamma, t_bound, solver_opts):
     projected LMIs of Gahinet & Apkarian, whose cones are smaller; ``"margin"`` always uses the
     SGC variables, which the controller formula needs.
     """
+    import cvxpy as cp   # only on this route: the import alone takes about a second
+
     t0 = time.perf_counter()
     n, ncon, nmeas = p.n, p.B2.shape[1], p.C2.shape[0]
     g = cp.Variable(name="gamma") if gamma is None else float(gamma)
@@ -131,22 +132,41 @@ class _Projected:
         return _unpack_sym(x[:nt], n), _unpack_sym(x[nt:2 * nt], n)
 
     def ga_blocks(self, m, gamma_idx=None, gamma=None):
-        """``-L_X - eps I >= 0`` and ``-L_Y - eps I >= 0`` as dense blocks."""
-        nt, n = self.nt, self.n
+        """``-L_X - eps I >= 0`` and ``-L_Y - eps I >= 0``.
+
+        The part of ``L_X`` in ``X`` is ``Pm X Qm^T + Qm X Pm^T`` with ``Pm = T^T [A; C1; 0]``,
+        ``Qm = T^T [I; 0; 0]`` (``T = diag(N_X, I)``), and likewise for ``Y`` with
+        ``[A^T; B1^T; 0]``, so the matrices of the entries of ``X`` are formed directly
+        (:func:`rrrvib.synth.sdp.pair_matrices`); ``gamma`` enters through ``-g I``.
+        """
+        nt, n, p = self.nt, self.n, self.p
+        g0 = 0.0 if gamma_idx is not None else gamma
+        Z = np.zeros((n, n))
+        L0 = ga_lmis_np(p, Z, Z, g0, self.bases)
+        L1 = ga_lmis_np(p, Z, Z, g0 + 1.0, self.bases) if gamma_idx is not None else None
         out = []
         for which, off in ((0, 0), (1, nt)):
-            if not self.bases[which].shape[1]:
+            NB = self.bases[which]
+            if not NB.shape[1]:
                 continue
-            idx = list(range(off, off + nt)) + ([gamma_idx] if gamma_idx is not None else [])
-
-            def f(x, which=which):
-                X, Y = self.XY(x)
-                g = x[gamma_idx] if gamma_idx is not None else gamma
-                L = ga_lmis_np(self.p, X, Y, g, self.bases)[which]
-                return -0.5 * (L + L.T) - _EPS * np.eye(L.shape[0])
-
-            F0, F = dense_terms(f, idx, m)
-            out.append(LMIBlock(F0=F0, dense_idx=np.asarray(idx), dense_F=F))
+            if which == 0:
+                U = np.vstack([p.A, p.C1])
+            else:
+                U = np.vstack([p.A.T, p.B1.T])
+            r = NB.shape[1]
+            # T^T [U; 0] and T^T [I; 0; 0]: only the N_B rows of T meet them
+            Pm = np.zeros((r + (p.B1.shape[1] if which == 0 else p.C1.shape[0]), n))
+            Qm = np.zeros_like(Pm)
+            Pm[:r] = NB.T @ U
+            Qm[:r] = NB[:n].T
+            L = L0[which]
+            F0 = -0.5 * (L + L.T) - _EPS * np.eye(L.shape[0])
+            kw = {}
+            if gamma_idx is not None:
+                dF = -(L1[which] - L)
+                kw = {"dense_idx": np.array([gamma_idx]), "dense_F": (0.5 * (dF + dF.T))[None]}
+            out.append(LMIBlock(F0=F0, pair_idx=np.arange(off, off + nt), P=-Pm, Q=Qm,
+                                r=self.ia, c=self.ib, r2=self.ib, c2=self.ia, s=self.sf, **kw))
         return out
 
     def coupling_block(self, mu_idx=None):

@@ -24,8 +24,8 @@ becomes ``[L_ij X(v) + M_ij A(v) + M_ji A(v)^T]_ij < 0`` (SGC eq. (35)).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-import cvxpy as cp
 import numpy as np
 
 __all__ = ["SGCVariables", "sgc_variables", "sgc_affine", "hinf_lmi", "region_lmi",
@@ -36,12 +36,12 @@ __all__ = ["SGCVariables", "sgc_variables", "sgc_affine", "hinf_lmi", "region_lm
 class SGCVariables:
     """Decision variables of SGC: Lyapunov blocks ``X``, ``Y`` and controller data ``Ah .. Dh``."""
 
-    X: cp.Variable
-    Y: cp.Variable
-    Ah: cp.Variable
-    Bh: cp.Variable
-    Ch: cp.Variable
-    Dh: cp.Variable
+    X: Any
+    Y: Any
+    Ah: Any
+    Bh: Any
+    Ch: Any
+    Dh: Any
 
 
 def sym(M):
@@ -51,6 +51,8 @@ def sym(M):
 
 def sgc_variables(n, ncon, nmeas):
     """Fresh cvxpy variables for a plant of order ``n`` with ``ncon`` controls, ``nmeas`` outputs."""
+    import cvxpy as cp
+
     return SGCVariables(X=cp.Variable((n, n), symmetric=True, name="X"),
                         Y=cp.Variable((n, n), symmetric=True, name="Y"),
                         Ah=cp.Variable((n, n), name="Ah"),
@@ -72,6 +74,8 @@ def sgc_affine(p, v):
     -------
     tuple of cvxpy expressions ``(Av, Bv, Cv, Dv, Xv)``.
     """
+    import cvxpy as cp
+
     n = p.n
     I = np.eye(n)
     Av = cp.bmat([[p.A @ v.X + p.B2 @ v.Ch, p.A + p.B2 @ v.Dh @ p.C2],
@@ -88,6 +92,8 @@ def hinf_lmi(Av, Bv, Cv, Dv, gamma):
 
     ``gamma`` may be a number or a cvxpy scalar variable. The result is symmetric.
     """
+    import cvxpy as cp
+
     nw, nz = Bv.shape[1], Cv.shape[0]
     M = cp.bmat([[Av + Av.T, Bv, Cv.T],
                  [Bv.T, -gamma * np.eye(nw), Dv.T],
@@ -97,6 +103,8 @@ def hinf_lmi(Av, Bv, Cv, Dv, gamma):
 
 def region_lmi(L, M, Av, Xv):
     """Left-hand side of the pole-region LMI ``[L_ij X(v) + M_ij A(v) + M_ji A(v)^T] < 0``."""
+    import cvxpy as cp
+
     k = L.shape[0]
     rows = [[L[i, j] * Xv + M[i, j] * Av + M[j, i] * Av.T for j in range(k)] for i in range(k)]
     return sym(cp.bmat(rows))
@@ -170,6 +178,8 @@ def ga_lmis(p, X, Y, gamma):
 
     together with ``[[X, I], [I, Y]] >= 0``. ``X`` and ``Y`` are the same as in SGC.
     """
+    import cvxpy as cp
+
     import scipy.linalg as sla
 
     nw, nz = p.B1.shape[1], p.C1.shape[0]

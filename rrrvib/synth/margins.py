@@ -13,7 +13,7 @@ import numpy as np
 import control as ct
 from scipy.optimize import brentq, minimize_scalar
 
-from ..freqresp import freqresp_points
+from ..freqresp import freqresp_evaluator
 
 __all__ = ["LoopMargins", "loop_margins", "loop_points", "nyquist_winding", "nyquist_stable",
            "frequency_grid_hz"]
@@ -78,9 +78,11 @@ def frequency_grid_hz(sys=None, f_min_hz: float = 0.1, f_max_hz: float | None = 
 
 
 def _evaluator(sys):
+    points = freqresp_evaluator(sys)        # the model is decomposed once, not per call
+
     def evaluate(f):
         f = np.asarray(f, float)
-        h = freqresp_points(sys, np.atleast_1d(f))
+        h = points(np.atleast_1d(f))
         return h.reshape(f.shape) if f.ndim else complex(h[0])
     return evaluate
 

@@ -19,7 +19,11 @@ def _figure(nrows):
     import matplotlib
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
-    fig = Figure(figsize=(7.0, 2.6 * nrows + 0.6))
+    height = 2.6 * nrows + 0.6
+    fig = Figure(figsize=(7.0, height))
+    # fixed margins (inches) instead of tight_layout, which measures every label: same look
+    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.55 / height, top=1.0 - 0.35 / height,
+                        hspace=0.12)
     axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
@@ -58,7 +62,6 @@ def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
                    f"GM = {m.gm_db:.1f} dB")
     for ax in (ax_m, ax_p):
         ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
     path = Path(path)
     save_figure(fig, path, dpi=120)
     return path
@@ -81,7 +84,6 @@ def plot_sensitivity(result, path, f_min_hz: float = 1.0) -> Path:
     ax.set_ylabel("|S| [dB]")
     ax.set_xlabel("frequency [Hz]")
     ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
     path = Path(path)
     save_figure(fig, path, dpi=120)
     return path

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp", "dense_terms"]
+__all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp", "dense_terms", "pair_matrices"]
 
 
 #: Relative dual residual accepted when the gap and the primal residual are small but the
@@ -48,7 +48,11 @@ class LMIBlock:
     """One LMI ``F0 + sum_i x_i F_i >= 0`` of size ``k``.
 
     ``dense_idx`` (md,) with ``dense_F`` (md, k, k); ``pair_idx`` (mp,) with ``P`` (k, nr),
-    ``Q`` (k, nc), ``r``, ``c`` (mp,) column indices and ``s`` (mp,) factors.
+    ``Q`` (k, nc), ``r``, ``c`` (mp,) column indices and ``s`` (mp,) factors. The pair indices
+    must be distinct, and so must the pairs ``(r, c)``. With ``r2``, ``c2`` (mp,) each pair
+    variable has a second term, ``F_i = s_i (p q^T + q p^T + p2 q2^T + q2 p2^T)`` with
+    ``p2 = P[:, r2_i]``, ``q2 = Q[:, c2_i]`` (the pairs ``(r2, c2)`` distinct too): an entry
+    of a symmetric matrix variable ``X`` in ``P X Q^T + Q X P^T`` is of this kind.
     """
 
     F0: np.ndarray
@@ -60,82 +64,151 @@ class LMIBlock:
     r: np.ndarray | None = None
     c: np.ndarray | None = None
     s: np.ndarray | None = None
+    r2: np.ndarray | None = None
+    c2: np.ndarray | None = None
 
     @property
     def k(self):
         return self.F0.shape[0]
 
+    def _prep(self):
+        """Index slices and cached factors (computed once)."""
+        if getattr(self, "_ready", False):
+            return
+        self._dslice = _as_slice(self.dense_idx)
+        self._pslice = _as_slice(self.pair_idx)
+        if self.dense_idx.size:
+            md, k = self.dense_idx.size, self.k
+            self._Fflat = np.ascontiguousarray(self.dense_F.reshape(md, k * k))
+        if self.pair_idx.size:
+            for name in ("r", "c", "r2", "c2"):
+                if getattr(self, name) is not None:
+                    setattr(self, name, np.ascontiguousarray(getattr(self, name), np.int64))
+            self.s = np.ascontiguousarray(self.s, float)
+            self.pair_idx = np.ascontiguousarray(self.pair_idx, np.int64)
+            self._ident = (self.P.shape == self.Q.shape and self.P.shape[0] == self.P.shape[1]
+                           and np.array_equal(self.P, np.eye(self.k))
+                           and np.array_equal(self.Q, np.eye(self.k)))
+        self._ready = True
+
     def value(self, x):
         """``F(x)``."""
+        self._prep()
         F = self.F0.copy()
         if self.dense_idx.size:
-            F += np.tensordot(x[self.dense_idx], self.dense_F, axes=1)
+            F += (_take(x, self.dense_idx, self._dslice) @ self._Fflat).reshape(F.shape)
         if self.pair_idx.size:
             W = np.zeros((self.P.shape[1], self.Q.shape[1]))
-            np.add.at(W, (self.r, self.c), self.s * x[self.pair_idx])
-            T = self.P @ W @ self.Q.T
+            xs = self.s * _take(x, self.pair_idx, self._pslice)
+            W[self.r, self.c] = xs
+            if self.r2 is not None:
+                W[self.r2, self.c2] += xs
+            T = W if self._ident else self.P @ W @ self.Q.T
             F += T + T.T
         return F
 
     def adjoint(self, G, out):
         """``out[i] += tr(F_i G)`` for a symmetric ``G``."""
+        self._prep()
         if self.dense_idx.size:
-            out[self.dense_idx] += self.dense_F.reshape(self.dense_idx.size, -1) @ G.ravel()
+            out[self.dense_idx] += self._Fflat @ G.ravel()
         if self.pair_idx.size:
-            QGP = self.Q.T @ G @ self.P
-            np.add.at(out, self.pair_idx, 2.0 * self.s * QGP[self.c, self.r])
-
-    def _pair_gather(self):
-        """Flat indices of the Hadamard terms of the pair part (cached)."""
-        if getattr(self, "_gather", None) is None:
-            r, c = self.r, self.c
-            nr, nc = self.P.shape[1], self.Q.shape[1]
-            self._gather = ((c[:, None] * nr + r[None, :]), (r[:, None] * nc + c[None, :]),
-                            (c[:, None] * nc + c[None, :]), (r[:, None] * nr + r[None, :]),
-                            np.outer(self.s, self.s))
-            pi = self.pair_idx
-            contiguous = pi.size and np.all(np.diff(pi) == 1)
-            self._pslice = slice(int(pi[0]), int(pi[-1]) + 1) if contiguous else None
-        return self._gather
+            QGP = G if self._ident else self.Q.T @ G @ self.P
+            v = QGP[self.c, self.r]
+            if self.r2 is not None:
+                v = v + QGP[self.c2, self.r2]
+            out[self.pair_idx] += 2.0 * self.s * v
 
     def schur(self, Si, Z, M):
-        """``M[i, k] += tr(F_i Si F_k Z)``."""
+        """``M[i, k] += tr(F_i Si F_k Z)``; only the lower triangle of ``M`` is complete."""
+        self._prep()
         di, pi = self.dense_idx, self.pair_idx
-        T = None
         if di.size:
-            T = Si @ self.dense_F @ Z                               # (md, k, k)
             if di.size > 4:
+                # Gram matrix of R^T F_i U with Si = R R^T, Z = U U^T: one GEMM
                 R = np.linalg.cholesky(Si)
                 U = np.linalg.cholesky(Z)
-                G = (R.T @ self.dense_F @ U).reshape(di.size, -1)
+                md, k = di.size, self.k
+                FU = (self._Fflat.reshape(md * k, k) @ U).reshape(md, k, k)
+                G = np.matmul(R.T, FU).reshape(md, k * k)
                 Md = G @ G.T
             else:
-                Md = self.dense_F.reshape(di.size, -1) @ T.transpose(0, 2, 1).reshape(di.size, -1).T
-                Md = 0.5 * (Md + Md.T)
-            M[np.ix_(di, di)] += Md
+                T = (Si @ self.dense_F @ Z).reshape(di.size, -1)
+                Md = self._Fflat @ T.T
+            _add(M, di, self._dslice, di, self._dslice, Md)
         if pi.size:
-            P, Q = self.P, self.Q
-            i_cr, i_rc, i_cc, i_rr, ss = self._pair_gather()
-            SiP, SiQ, ZP, ZQ = Si @ P, Si @ Q, Z @ P, Z @ Q
-            App, Apq, Aqq = (P.T @ SiP).ravel(), P.T @ SiQ, (Q.T @ SiQ).ravel()
-            Bpp, Bpq, Bqq = (P.T @ ZP).ravel(), P.T @ ZQ, (Q.T @ ZQ).ravel()
-            Aqp, Bqp = Apq.T.ravel(), Bpq.T.ravel()
-            Apq, Bpq = Apq.ravel(), Bpq.ravel()
-            Mp = (np.take(Aqp, i_cr) * np.take(Bpq, i_rc) + np.take(Aqq, i_cc) * np.take(Bpp, i_rr)
-                  + np.take(App, i_rr) * np.take(Bqq, i_cc) + np.take(Apq, i_rc) * np.take(Bqp, i_cr))
-            Mp *= ss
-            Mp = 0.5 * (Mp + Mp.T)
-            if self._pslice is not None:
-                M[self._pslice, self._pslice] += Mp
+            r, c = self.r, self.c
+            if self._ident:
+                App = Apq = Aqq = Si
+                Bpp = Bpq = Bqq = Z
             else:
-                M[np.ix_(pi, pi)] += Mp
+                P, Q = self.P, self.Q
+                SiP, SiQ, ZP, ZQ = Si @ P, Si @ Q, Z @ P, Z @ Q
+                App, Apq, Aqq = P.T @ SiP, P.T @ SiQ, Q.T @ SiQ
+                Bpp, Bpq, Bqq = P.T @ ZP, P.T @ ZQ, Q.T @ ZQ
+            from .schur_kernel import pair_schur_add
+            twin = self.r2 is not None
+            r2, c2 = (self.r2, self.c2) if twin else (r, c)
+            pair_schur_add(App, Apq, Aqq, Bpp, Bpq, Bqq, r, c, r2, c2, twin, self.s, pi, M)
             if di.size:
-                c, r, s = self.c, self.r, self.s
-                QTP = np.einsum("ka,jkl,lb->jab", Q, T, P)           # (md, nc, nr)
-                PTQ = np.einsum("ka,jkl,lb->jab", P, T, Q)           # (md, nr, nc)
-                Mx = s[:, None] * (QTP[:, c, r] + PTQ[:, r, c]).T     # (mp, md)
-                M[np.ix_(pi, di)] += Mx
-                M[np.ix_(di, pi)] += Mx.T
+                # M_ij (i pair, j dense) = s_i ((Q^T T_j P)[c_i, r_i] + (P^T T_j Q)[r_i, c_i]),
+                # T_j = Si F_j Z
+                T = Si @ self.dense_F @ Z
+                if self._ident:
+                    QTP = PTQ = T
+                else:
+                    QTP = self.Q.T @ T @ self.P
+                    PTQ = self.P.T @ T @ self.Q
+                V = QTP[:, c, r] + PTQ[:, r, c]
+                if twin:
+                    V += QTP[:, c2, r2] + PTQ[:, r2, c2]
+                Mx = self.s[:, None] * V.T                                  # (mp, md)
+                _add(M, pi, self._pslice, di, self._dslice, Mx)
+                _add(M, di, self._dslice, pi, self._pslice, Mx.T)
+
+
+def _as_slice(idx):
+    """``(head, n_head, tail)``: ``idx[:n_head]`` as a slice (its leading contiguous run) and
+    the remaining indices ``tail``."""
+    idx = np.asarray(idx)
+    if not idx.size:
+        return None
+    steps = np.diff(idx) == 1
+    n_head = idx.size if np.all(steps) else int(np.argmin(steps)) + 1
+    return slice(int(idx[0]), int(idx[0]) + n_head), n_head, idx[n_head:]
+
+
+def _take(x, idx, sl):
+    head, nh, tail = sl
+    return x[head] if not tail.size else np.concatenate([x[head], x[tail]])
+
+
+def _add(M, ri, rs, ci, cs, V):
+    """``M[ri, ci] += V``, by slices for the contiguous runs of the indices."""
+    rh, nrh, rt = rs
+    ch, nch, ct = cs
+    M[rh, ch] += V[:nrh, :nch]
+    if ct.size:
+        M[rh, ct] += V[:nrh, nch:]
+    if rt.size:
+        M[rt, ch] += V[nrh:, :nch]
+        if ct.size:
+            M[np.ix_(rt, ct)] += V[nrh:, nch:]
+
+
+def _rc(A, rows, cols):
+    """``A[rows][:, cols]`` (a row gather, then a column gather of the small result)."""
+    return A[rows][:, cols]
+
+
+def pair_matrices(P, Q, r, c, s, r2=None, c2=None):
+    """The matrices ``F_i = s_i (p q^T + q p^T [+ p2 q2^T + q2 p2^T])`` of pair terms, (mp, k, k)."""
+    Pr, Qc = P[:, r].T, Q[:, c].T                       # (mp, k)
+    T = Pr[:, :, None] * Qc[:, None, :]
+    if r2 is not None:
+        T += P[:, r2].T[:, :, None] * Q[:, c2].T[:, None, :]
+    T *= np.asarray(s, float)[:, None, None]
+    return T + T.transpose(0, 2, 1)
 
 
 def dense_terms(f, idx, m_total):
@@ -257,7 +330,7 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
             else:
                 stall = 0
             last_gap = min(last_gap, rel_gap)
-            if acceptable is not None and stall >= 3:
+            if acceptable is not None and stall >= 1:
                 return acceptable
             if not np.isfinite(mu) or mu > 1e14 or np.linalg.norm(x) > 1e9:
                 raise _Stop(f"divergence at iteration {it} (mu = {mu:.3g})", acceptable)

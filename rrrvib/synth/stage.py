@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError, DataFormatError, RrrvibError
-from ..io.artifact import Artifact, read_artifact, root_attrs, write_artifact
+from ..io.artifact import Artifact, Copied, read_artifact, root_attrs, write_artifact
 from ..io.atomic import check_output
 from ..io.byproducts import by_product, prepare_dir
 from ..io.provenance import file_sha256, recorded_inputs
@@ -22,9 +22,24 @@ class SynthStageError(RrrvibError):
     """Synthesis failed or its result did not pass verification."""
 
 
+#: Datasets of the identification that the synth artifact carries for validate. They are read
+#: (and so checked, finite values included) but written by a file-to-file copy of the stored
+#: chunks (:class:`~rrrvib.io.artifact.Copied`), without compressing them again.
+_FRF_KEYS = ("freq_hz", "H", "coherence")
+
+
 def read_input(path) -> Artifact:
     """The synth stage's input: an identification result."""
     return read_artifact(path, "identify")
+
+
+def _frf_copy(art: Artifact, key: str):
+    """``frf/<key>`` of ``art`` for the output tree: a copy from the file ``art`` was read from."""
+    node = art.data["frf"][key]
+    if art.path is None or not Path(art.path).is_file():
+        return node
+    return Copied(tuple(np.shape(node)), np.asarray(node).dtype, source=str(art.path),
+                  name=f"frf/{key}")
 
 
 def _tf(art: Artifact, key: str) -> ct.TransferFunction:
@@ -98,7 +113,7 @@ def result_tree(art: Artifact, designs: dict) -> dict:
         "axes": np.asarray(list(designs), dtype=str),
         "q_config_rad": np.asarray(art.get("q_config_rad"), float),
         "filter": {"b": np.asarray(art.get("filter/b"), float), "a": np.asarray(art.get("filter/a"), float)},
-        "frf": {k: art.get(f"frf/{k}") for k in ("freq_hz", "H", "coherence")},
+        "frf": {k: _frf_copy(art, k) for k in _FRF_KEYS},
         "frf_axes": np.asarray([str(a) for a in np.atleast_1d(art.get("axes"))], dtype=str),
         "controller": {}, "plant": {},
     }

@@ -1,0 +1,123 @@
+"""The structured interior-point solver rrrvib.synth.sdp against explicit matrices and closed forms."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from rrrvib.synth.sdp import LMIBlock, SDPFailure, solve_sdp
+
+
+def _explicit(blk, m):
+    """``F0`` and every ``F_i`` of a block by evaluating it at unit vectors."""
+    F0 = blk.value(np.zeros(m))
+    F = np.empty((m, blk.k, blk.k))
+    for i in range(m):
+        e = np.zeros(m)
+        e[i] = 1.0
+        F[i] = blk.value(e) - F0
+    return F0, F
+
+
+def _random_block(rng, m, twin):
+    k, nr, nc = 7, 4, 4 if twin else 3
+    P, Q = rng.standard_normal((k, nr)), rng.standard_normal((k, nc))
+    if twin:   # a symmetric 4x4 variable: entries (a <= b) with their transposed twins
+        r, c = np.triu_indices(4)
+        s = np.where(r == c, 0.5, 1.0)
+        kw = {"r2": c, "c2": r}
+    else:      # a general 4x3 variable
+        r, c = (a.ravel() for a in np.meshgrid(np.arange(nr), np.arange(nc), indexing="ij"))
+        s = rng.uniform(0.5, 2.0, r.size)
+        kw = {}
+    perm = rng.permutation(m)
+    pair_idx = np.sort(perm[:r.size])                 # not contiguous
+    dense_idx = perm[r.size:r.size + 3]
+    D = rng.standard_normal((3, k, k))
+    F0 = rng.standard_normal((k, k))
+    return LMIBlock(F0=F0 + F0.T, dense_idx=dense_idx, dense_F=D + D.transpose(0, 2, 1),
+                    pair_idx=pair_idx, P=P, Q=Q, r=r, c=c, s=s, **kw)
+
+
+@pytest.mark.parametrize("twin", [False, True])
+def test_block_operators_match_explicit_matrices(twin):
+    rng = np.random.default_rng(3)
+    m = 20
+    blk = _random_block(rng, m, twin)
+    F0, F = _explicit(blk, m)
+    x = rng.standard_normal(m)
+    assert np.allclose(blk.value(x), F0 + np.tensordot(x, F, axes=1), atol=1e-12)
+    if twin:   # an entry of a symmetric X is P X Q^T + Q X P^T with X = E_ab + E_ba
+        i = 1                                         # (a, b) = (0, 1)
+        E = np.zeros((4, 4))
+        E[0, 1] = E[1, 0] = 1.0
+        T = blk.P @ E @ blk.Q.T
+        assert np.allclose(F[blk.pair_idx[i]], T + T.T, atol=1e-12)
+    G = rng.standard_normal((blk.k, blk.k))
+    G = G + G.T
+    out = np.zeros(m)
+    blk.adjoint(G, out)
+    assert np.allclose(out, np.einsum("ijk,jk->i", F, G), atol=1e-10)
+    # Schur complement tr(F_i S^-1 F_j Z), lower triangle
+    A = rng.standard_normal((blk.k, blk.k))
+    S = A @ A.T + blk.k * np.eye(blk.k)
+    B = rng.standard_normal((blk.k, blk.k))
+    Z = B @ B.T + np.eye(blk.k)
+    Si = np.linalg.inv(S)
+    M = np.zeros((m, m))
+    blk.schur(Si, Z, M)
+    ref = np.einsum("iab,bc,jcd,da->ij", F, Si, F, Z)
+    lo = np.tril_indices(m)
+    assert np.allclose(M[lo], ref[lo], rtol=1e-10, atol=1e-10)
+
+
+def test_dense_gram_path_matches_explicit():
+    rng = np.random.default_rng(4)
+    k, md = 5, 9
+    D = rng.standard_normal((md, k, k))
+    blk = LMIBlock(F0=np.eye(k), dense_idx=np.arange(md), dense_F=D + D.transpose(0, 2, 1))
+    A = rng.standard_normal((k, k))
+    Si = np.linalg.inv(A @ A.T + k * np.eye(k))
+    B = rng.standard_normal((k, k))
+    Z = B @ B.T + np.eye(k)
+    M = np.zeros((md, md))
+    blk.schur(Si, Z, M)
+    ref = np.einsum("iab,bc,jcd,da->ij", blk.dense_F, Si, blk.dense_F, Z)
+    assert np.allclose(M, ref, rtol=1e-10)
+
+
+def test_largest_eigenvalue_of_affine_family():
+    # minimise t s.t. t I - A0 >= 0: the optimum is lambda_max(A0)
+    rng = np.random.default_rng(5)
+    k = 6
+    A0 = rng.standard_normal((k, k))
+    A0 = A0 + A0.T
+    blk = LMIBlock(F0=-A0, dense_idx=np.array([0]), dense_F=np.eye(k)[None])
+    res = solve_sdp(np.array([1.0]), [blk], tol=1e-9)
+    assert res.x[0] == pytest.approx(np.linalg.eigvalsh(A0)[-1], rel=1e-7)
+
+
+def test_symmetric_matrix_variable_nearest_bound():
+    # minimise tr(C X) s.t. X >= 0 and I - X >= 0 (X symmetric, pair terms with P = Q = I):
+    # the optimum puts X on the negative eigenspace of C, value = sum of negative eigenvalues
+    rng = np.random.default_rng(6)
+    n = 5
+    Cm = rng.standard_normal((n, n))
+    Cm = Cm + Cm.T
+    ia, ib = np.triu_indices(n)
+    sf = np.where(ia == ib, 0.5, 1.0)
+    c = 2.0 * sf * Cm[ia, ib]                         # tr(C X) in the svec variables
+    lo = LMIBlock(F0=np.zeros((n, n)), pair_idx=np.arange(ia.size), P=np.eye(n), Q=np.eye(n),
+                  r=ia, c=ib, s=sf)
+    hi = LMIBlock(F0=np.eye(n), pair_idx=np.arange(ia.size), P=np.eye(n), Q=np.eye(n),
+                  r=ia, c=ib, s=-sf)
+    res = solve_sdp(c, [lo, hi], tol=1e-9)
+    lam = np.linalg.eigvalsh(Cm)
+    assert res.pobj == pytest.approx(lam[lam < 0].sum(), rel=1e-6)
+
+
+def test_infeasible_problem_raises():
+    # t >= 1 and t <= 0
+    b1 = LMIBlock(F0=-np.eye(1), dense_idx=np.array([0]), dense_F=np.eye(1)[None])
+    b2 = LMIBlock(F0=np.zeros((1, 1)), dense_idx=np.array([0]), dense_F=-np.eye(1)[None])
+    with pytest.raises(SDPFailure):
+        solve_sdp(np.array([1.0]), [b1, b2], maxit=40)
