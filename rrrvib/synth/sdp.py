@@ -376,12 +376,14 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
             ap, ad = min(1.0, ap), min(1.0, ad)
             mu_a = sum(np.sum((Sj + ap * dSj) * (Zj + ad * dZj))
                        for Sj, dSj, Zj, dZj in zip(S, dS, Z, dZ)) / N
-            sigma = min(1.0, max(0.0, mu_a / mu)) ** 3
+            # centring exponent and step fraction adapted to the predictor's step (as in SDPT3)
+            expon = max(1.0, 3.0 * min(ap, ad) ** 2)
+            sigma = min(1.0, max(0.0, mu_a / mu)) ** expon
             Rc = [sigma * mu * np.eye(Sj.shape[0]) - Sj @ Zj - dSj @ dZj
                   for Sj, Zj, dSj, dZj in zip(S, Z, dS, dZ)]
             dx, dS, dZ = direction(Rc)
             ap, ad = steps(dS, dZ)
-            tau = 0.98
+            tau = 0.9 + 0.09 * min(ap, ad, 1.0)
             ap, ad = min(1.0, tau * ap), min(1.0, tau * ad)
             x = x + ap * dx
             S = [Sj + ap * dSj for Sj, dSj in zip(S, dS)]
