@@ -31,7 +31,9 @@ from rrrvib.synth.verify import closed_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPLEIB = ROOT / "tests" / "data" / "compleib"
-IDENT = Path(__file__).resolve().parent / "_run" / "ident.h5"  # written by bench/run_all.py
+# written by bench/run_all.py; RRRVIB_BENCH_IDENT names another identification
+IDENT = Path(os.environ.get("RRRVIB_BENCH_IDENT",
+                            Path(__file__).resolve().parent / "_run" / "ident.h5"))
 CONFIG = ROOT / "configs" / "default.toml"
 
 

@@ -32,7 +32,7 @@ _SOLVER_ERROR = "solver_error"
 _INFEASIBLE = ("infeasible", "infeasible_inaccurate")     # cvxpy statuses
 _VERBOSE = False
 #: Relative accuracy of the interior-point steps.
-_IPM_TOL = {"gamma": 1e-6, "size": 1e-2, "margin": 1e-3, "controller": 1e-6}
+_IPM_TOL = {"gamma": 1e-7, "size": 1e-2, "margin": 1e-3, "controller": 1e-6}
 
 
 def _solve(p, regions, stage, gamma, t_bound, solver_opts):
