@@ -220,6 +220,13 @@ def import_(manifest, config_path, output, seed, force):
     click.echo(f"wrote {path}")
 
 
+def _start_reading(stage: str, path):
+    """Start loading a stage's input while the stage's numerical modules import."""
+    from .io.inputs import start_reading
+
+    return start_reading(stage, path)
+
+
 def _stage_config(config_path, seed, artifact_path, stage_reader):
     """Config for a later stage: --config if given, else the one recorded in the input."""
     from .config import load_config, parse_config, with_seed
@@ -246,9 +253,10 @@ _config_option = click.option(
 @stage_command("identify")
 def identify(excite_file, config_path, output, seed, force):
     """Design the yulewalk bandpass, estimate FRFs, fit models and the uncertainty weight."""
-    from .ident.stage import read_input, run_identify
+    pending = _start_reading("identify", excite_file)
+    from .ident.stage import run_identify
 
-    art, cfg, text = _stage_config(config_path, seed, excite_file, read_input)
+    art, cfg, text = _stage_config(config_path, seed, excite_file, lambda _p: pending.result())
     path = run_identify(art, cfg, text, output, force=force)
     click.echo(f"wrote {path}")
 
@@ -260,9 +268,10 @@ def identify(excite_file, config_path, output, seed, force):
 @stage_command("synth")
 def synth(ident_file, config_path, output, seed, force):
     """Synthesize and verify the discrete H-infinity compensator for each configured axis."""
-    from .synth.stage import read_input, run_synth
+    pending = _start_reading("synth", ident_file)
+    from .synth.stage import run_synth
 
-    art, cfg, text = _stage_config(config_path, seed, ident_file, read_input)
+    art, cfg, text = _stage_config(config_path, seed, ident_file, lambda _p: pending.result())
     path = run_synth(art, cfg, text, output, force=force)
     click.echo(f"wrote {path}")
 
@@ -277,9 +286,11 @@ def synth(ident_file, config_path, output, seed, force):
 def validate(synth_file, config_path, report, output, seed, force):
     """Check the compensator against every measured FRF and run the paper's experiments on
     the twin; exits 1 if a requirement fails."""
-    from .validate.stage import read_input, run_validate
+    pending = _start_reading("validate", synth_file)
+    from .validate.stage import check_input, run_validate
 
-    art, cfg, text = _stage_config(config_path, seed, synth_file, read_input)
+    art, cfg, text = _stage_config(config_path, seed, synth_file,
+                                   lambda _p: check_input(pending.result()))
     passed = run_validate(art, cfg, text, output, force=force, report=report,
                           progress=_progress("validate"))
     if not passed:

@@ -155,3 +155,17 @@ def test_prefetched_hash_is_the_file_hash_and_follows_changes(tmp_path):
     assert file_sha256(p) == hashlib.sha256(data).hexdigest()
     p.write_bytes(data[:-1])  # changed after the prefetch: hashed again
     assert file_sha256(p) == hashlib.sha256(data[:-1]).hexdigest()
+
+
+def test_background_read_returns_the_artifact_or_raises_the_read_error(tmp_path):
+    from rrrvib.io.inputs import read_stage_input, start_reading
+
+    out = tmp_path / "e.h5"
+    write_small(out, n=4096)
+    art = start_reading("identify", out).result()
+    ref = read_stage_input("identify", out)
+    np.testing.assert_array_equal(art.get("excite/accel_3_m_s2"), ref.get("excite/accel_3_m_s2"))
+    with pytest.raises(LookupError):  # identify does not load the encoder records
+        art.get("excite/encoder_rad")
+    with pytest.raises(DataFormatError, match="is a 'excite' artifact, expected 'identify'"):
+        start_reading("synth", out).result()

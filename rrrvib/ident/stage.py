@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataFormatError
-from ..io.artifact import Artifact, read_artifact, write_artifact
+from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
+from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir
 from .identify import identify
 
@@ -17,7 +18,7 @@ STAGE = "identify"
 
 def read_input(path) -> Artifact:
     """The identify stage's input: an excitation dataset (the force and accelerometer records)."""
-    return read_artifact(path, "excite", only=("excite/force_3_n", "excite/accel_3_m_s2"))
+    return read_stage_input(STAGE, path)
 
 
 def excitation_arrays(art: Artifact) -> dict:

@@ -10,8 +10,9 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError, DataFormatError, RrrvibError
-from ..io.artifact import Artifact, Copied, read_artifact, root_attrs, write_artifact
+from ..io.artifact import Artifact, Copied, root_attrs, write_artifact
 from ..io.atomic import check_output
+from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir
 from ..io.provenance import file_sha256, recorded_inputs
 
@@ -30,7 +31,7 @@ _FRF_KEYS = ("freq_hz", "H", "coherence")
 
 def read_input(path) -> Artifact:
     """The synth stage's input: an identification result."""
-    return read_artifact(path, "identify")
+    return read_stage_input(STAGE, path)
 
 
 def _frf_copy(art: Artifact, key: str):

@@ -8,8 +8,9 @@ import click
 import numpy as np
 
 from ..errors import DataFormatError
-from ..io.artifact import Artifact, read_artifact, root_attrs, write_artifact
+from ..io.artifact import Artifact, root_attrs, write_artifact
 from ..io.atomic import check_output
+from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir, write_json
 from ..io.provenance import file_sha256, recorded_inputs
 
@@ -17,14 +18,18 @@ STAGE = "validate"
 
 
 def read_input(path) -> Artifact:
-    """The validate stage's input: a synthesis result (refused without a verification record).
+    """The validate stage's input: a synthesis result (refused without a verification record)."""
+    return check_input(read_stage_input(STAGE, path))
+
+
+def check_input(art: Artifact) -> Artifact:
+    """Refuse a synth artifact whose controllers lack a passed verification record.
 
     Every controller must carry ``verified = True`` and a ``verification_json`` record of a
     stable nominal loop, as written by the synth stage after its independent checks.
     """
     from ..synth.stage import read_design
 
-    art = read_artifact(path, "synth")
     try:
         read_design(art)  # refuses a controller without a passed verification record
     except (KeyError, IndexError, ValueError, TypeError, np.linalg.LinAlgError) as exc:

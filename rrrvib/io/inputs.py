@@ -1,0 +1,41 @@
+"""What each stage reads of its input artifact, and reading it in the background.
+
+h5py releases the GIL while it reads and decompresses, so a stage's input can be loaded in a
+thread while the stage imports its numerical libraries (python-control and scipy.signal take
+longer to import than the read takes).
+"""
+
+from __future__ import annotations
+
+import threading
+from concurrent.futures import Future
+
+from .artifact import Artifact, read_artifact
+
+#: stage -> (stage of its input artifact, datasets it loads; ``None``: all)
+STAGE_INPUTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
+    "identify": ("excite", ("excite/force_3_n", "excite/accel_3_m_s2")),
+    "synth": ("identify", None),
+    "validate": ("synth", None),
+}
+
+
+def read_stage_input(stage: str, path) -> Artifact:
+    """Read and check the input artifact of ``stage`` (only the datasets it uses)."""
+    kind, only = STAGE_INPUTS[stage]
+    return read_artifact(path, kind, only=only)
+
+
+def start_reading(stage: str, path) -> Future:
+    """:func:`read_stage_input` in a background thread; ``.result()`` returns the artifact or
+    raises what the read raised."""
+    fut: Future = Future()
+
+    def work():
+        try:
+            fut.set_result(read_stage_input(stage, path))
+        except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+            fut.set_exception(exc)
+
+    threading.Thread(target=work, name=f"read-{stage}-input", daemon=True).start()
+    return fut
