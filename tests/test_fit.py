@@ -142,3 +142,24 @@ def test_plot_envelope_keeps_every_bin_extreme():
         sel = np.flatnonzero(b == k)
         if sel.size:
             assert sel[np.argmax(v[sel])] in i and sel[np.argmin(v[sel])] in i
+
+
+def test_refinement_jacobian_matches_central_differences():
+    """The analytic Jacobian of the weighted log error against central differences of the
+    residual, for a model with a real pole and two pairs at a point away from any fit."""
+    from rrrvib.ident.tf_fit import _LogError
+
+    rng = np.random.default_rng(4)
+    f = np.geomspace(10.0, 300.0, 400)
+    x = 1j * f / f[-1]
+    G0 = control.tf([0.8, 0.1, 0.0], [1.0, 2 * 0.02 * 176.0, 176.0 ** 2])
+    H = G0(2j * np.pi * f) * (1 + 0.05 * rng.standard_normal(f.size))
+    w = rng.uniform(0.2, 1.0, f.size)
+    err = _LogError(x, H, w, nb=5, nr=1, npairs=2)
+    theta = np.r_[rng.standard_normal(6), np.log(0.05), np.log([0.1, 0.03, 0.6, 0.01])]
+    J = err.jac(theta)
+    h = 1e-6
+    J_fd = np.stack([(err.resid(theta + h * e) - err.resid(theta - h * e)) / (2 * h)
+                     for e in np.eye(theta.size)], axis=1)
+    assert J.shape == (2 * f.size, theta.size)
+    assert np.max(np.abs(J - J_fd)) <= 1e-5 * np.max(np.abs(J_fd))

@@ -159,6 +159,51 @@ def _numerator_ls(x, H, w, nb, a_desc, delay_phase):
     return sol / cn  # ascending
 
 
+class _LogError:
+    """Weighted log error ``w log(G(x) / H)`` of the refinement (real and imaginary parts
+    stacked) and its Jacobian, over ``theta = (b_0 .. b_nb, log c_i, (log omega_k, log zeta_k))``
+    with ``G = sum b_i x^i / (prod (x + c_i) prod (x^2 + 2 zeta_k omega_k x + omega_k^2))``."""
+
+    def __init__(self, x, H, w, nb: int, nr: int, npairs: int):
+        self.x, self.H, self.w = x, H, w
+        self.nb, self.nr, self.npairs = nb, nr, npairs
+        self.xb = x[:, None] ** np.arange(nb + 1)[None, :]
+
+    def unpack(self, theta):
+        nb, nr = self.nb, self.nr
+        b = theta[:nb + 1]
+        c = np.exp(np.clip(theta[nb + 1:nb + 1 + nr], -50.0, 50.0))
+        uv = np.clip(theta[nb + 1 + nr:].reshape(self.npairs, 2), -50.0, 50.0)
+        return b, c, np.exp(uv[:, 0]), np.exp(uv[:, 1])
+
+    def resid(self, theta):
+        # log(G / H) as one logarithm of the ratio: the principal value is the phase error
+        # wrapped to (-pi, pi], the log-magnitude error is exact
+        x = self.x
+        b, c, wn, z = self.unpack(theta)
+        A = self.H.copy()
+        for ci in c:
+            A *= x + ci
+        for wi, zi in zip(wn, z):
+            A *= x * x + 2 * zi * wi * x + wi * wi
+        e = np.log((self.xb @ b) / A)
+        return np.concatenate((self.w * e.real, self.w * e.imag))
+
+    def jac(self, theta):
+        x, xb = self.x, self.xb
+        b, c, wn, z = self.unpack(theta)
+        B = xb @ b
+        cols = [xb / B[:, None]]
+        for ci in c:
+            cols.append((-ci / (x + ci))[:, None])
+        for wi, zi in zip(wn, z):
+            q = x * x + 2 * zi * wi * x + wi * wi
+            cols.append((-(2 * zi * wi * x + 2 * wi * wi) / q)[:, None])
+            cols.append((-(2 * zi * wi * x) / q)[:, None])
+        J = np.concatenate(cols, axis=1) * self.w[:, None]
+        return np.concatenate((J.real, J.imag), axis=0)
+
+
 def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=None,
            f_min_hz: float | None = None, f_max_hz: float | None = None,
            delay_s: float = 0.0, n_sk: int = 20, sk_tol: float = 1e-8,
@@ -268,39 +313,8 @@ def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=Non
     b_asc = _numerator_ls(x, H, w, nb, a_desc, delay_phase)
 
     nr, npairs = len(reals), len(pairs)
-
-    def unpack(theta):
-        b = theta[:nb + 1]
-        c = np.exp(np.clip(theta[nb + 1:nb + 1 + nr], -50.0, 50.0))
-        uv = theta[nb + 1 + nr:].reshape(npairs, 2)
-        uv = np.clip(uv, -50.0, 50.0)
-        return b, c, np.exp(uv[:, 0]), np.exp(uv[:, 1])
-
-    xb = x[:, None] ** np.arange(nb + 1)[None, :]
-    def resid(theta):
-        # log(G / H) as one logarithm of the ratio: the principal value is the phase error
-        # wrapped to (-pi, pi], the log-magnitude error is exact
-        b, c, wn, z = unpack(theta)
-        A = Hc.copy()
-        for ci in c:
-            A *= x + ci
-        for wi, zi in zip(wn, z):
-            A *= x * x + 2 * zi * wi * x + wi * wi
-        e = np.log((xb @ b) / A)
-        return np.concatenate((w * e.real, w * e.imag))
-
-    def jac(theta):
-        b, c, wn, z = unpack(theta)
-        B = xb @ b
-        cols = [xb / B[:, None]]
-        for ci in c:
-            cols.append((-ci / (x + ci))[:, None])
-        for wi, zi in zip(wn, z):
-            q = x * x + 2 * zi * wi * x + wi * wi
-            cols.append((-(2 * zi * wi * x + 2 * wi * wi) / q)[:, None])
-            cols.append((-(2 * zi * wi * x) / q)[:, None])
-        J = np.concatenate(cols, axis=1) * w[:, None]
-        return np.concatenate((J.real, J.imag), axis=0)
+    err = _LogError(x, Hc, w, nb, nr, npairs)
+    unpack, resid, jac = err.unpack, err.resid, err.jac
 
     theta0 = np.concatenate((
         b_asc, np.log(np.asarray(reals, dtype=float)),
