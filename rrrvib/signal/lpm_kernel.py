@@ -9,7 +9,8 @@ equations, shared by all output columns.
 The projector is not applied to the data: with ``X_a = diag(r^a) U`` the normal equations are
 ``X_a^H P X_c = sum_j r_j^(a+c) |U_j|^2 - (Q^T X_a)^H (Q^T X_c)`` and
 ``X_a^H P Y = sum_j r_j^a conj(U_j) Y_j - (Q^T X_a)^H (Q^T Y)``, and the projected output
-energy is ``||Y||^2 - ||Q^T Y||^2``: one pass over the window of weighted sums of the data.
+energy is ``||Y||^2 - ||Q^T Y||^2``: weighted window sums of per-line data, each a short
+correlation along the lines (vectorised), then a small solve per line.
 """
 
 from __future__ import annotations
@@ -40,51 +41,105 @@ def lpm_lines(U, Y, lo, hi, R, order, Q):
     """
     L = 2 * R + 1
     n = order + 1
+    nq = Q.shape[1]
     p = Y.shape[1]
     nb = hi - lo + 1
-    H = np.empty((nb, p), np.complex128)
-    rss = np.empty((nb, p))
-    inv00 = np.empty(nb)
-    nq = Q.shape[1]
+    o = 2 * n - 1
     # weights of tap j: W[j] = (r_j^0 .. r_j^(2 order), Q[j, m] r_j^a for m, a)
-    nw = (2 * n - 1) + nq * n
-    W = np.empty((L, nw))
+    W = np.empty((L, o + nq * n))
     for j in range(L):
         r = (j - R) / R
         v = 1.0
-        for a in range(2 * n - 1):
+        for a in range(o):
             W[j, a] = v
             v *= r
         for m in range(nq):
             for a in range(n):
-                W[j, 2 * n - 1 + m * n + a] = Q[j, m] * W[j, a]
-    Ur = np.ascontiguousarray(U.real)
-    Ui = np.ascontiguousarray(U.imag)
-    Yr = np.ascontiguousarray(Y.real)
-    Yi = np.ascontiguousarray(Y.imag)
-    # lines are independent: chunks in parallel give bitwise the same result on any thread count
-    n_chunks = min(nb, 64)
+                W[j, o + m * n + a] = Q[j, m] * W[j, a]
+    # per-line data over the windows' span: |U|^2, U, Y, conj(U) Y, |Y|^2 (real, imaginary)
+    s0 = lo - R
+    ns = nb + L - 1
+    seq = np.empty((3 + 5 * p, ns))
+    for i in prange(ns):
+        u = U[s0 + i]
+        seq[0, i] = u.real * u.real + u.imag * u.imag
+        seq[1, i] = u.real
+        seq[2, i] = u.imag
+        for c in range(p):
+            y = Y[s0 + i, c]
+            seq[3 + c, i] = y.real
+            seq[3 + p + c, i] = y.imag
+            seq[3 + 2 * p + c, i] = u.real * y.real + u.imag * y.imag
+            seq[3 + 3 * p + c, i] = u.real * y.imag - u.imag * y.real
+            seq[3 + 4 * p + c, i] = y.real * y.real + y.imag * y.imag
+    # the window sums: (weight column, data row) of every accumulated quantity, see _solve
+    n_sum = o + 2 * nq * n + 2 * nq * p + 2 * n * p + p
+    wcol = np.empty(n_sum, np.int64)
+    srow = np.empty(n_sum, np.int64)
+    t = 0
+    for m in range(o):                      # Su_m = sum r^m |U|^2
+        wcol[t], srow[t] = m, 0
+        t += 1
+    for part in range(2):                   # A_ma = sum Q_m r^a U (real, imaginary)
+        for m in range(nq):
+            for a in range(n):
+                wcol[t], srow[t] = o + m * n + a, 1 + part
+                t += 1
+    for part in range(2):                   # Qy_mc = sum Q_m Y_c
+        for m in range(nq):
+            for c in range(p):
+                wcol[t], srow[t] = o + m * n, 3 + part * p + c
+                t += 1
+    for part in range(2):                   # C_ac = sum r^a conj(U) Y_c
+        for a in range(n):
+            for c in range(p):
+                wcol[t], srow[t] = a, 3 + (2 + part) * p + c
+                t += 1
+    for c in range(p):                      # yy_c = sum |Y_c|^2
+        wcol[t], srow[t] = 0, 3 + 4 * p + c
+        t += 1
+    Wq = np.empty((n_sum, L))
+    for q in range(n_sum):
+        for j in range(L):
+            Wq[q, j] = W[j, wcol[q]]
+    H = np.empty((nb, p), np.complex128)
+    rss = np.empty((nb, p))
+    inv00 = np.empty(nb)
+    # chunks of lines: their window sums stay in cache for the solves; every line and sum is
+    # computed in a fixed order, so the result is bitwise the same on any thread count
+    chunk = 256
+    n_chunks = (nb + chunk - 1) // chunk
     for c in prange(n_chunks):
-        _lines(Ur, Ui, Yr, Yi, lo, c * nb // n_chunks, (c + 1) * nb // n_chunks, R, n, nq, Q, W,
-               H, rss, inv00)
+        i0 = c * chunk
+        i1 = min(nb, i0 + chunk)
+        S = np.zeros((n_sum, i1 - i0))
+        for q in range(n_sum):
+            _correlate(S[q], seq[srow[q], i0:i1 + L - 1], Wq[q])
+        _solve(S, i0, n, nq, p, H, rss, inv00)
     return H, rss, inv00
 
 
 @njit(cache=True)
-def _lines(Ur, Ui, Yr, Yi, lo, i_start, i_stop, R, n, nq, Q, W, H, rss, inv00):
-    """The local fits of lines ``lo + i`` for ``i`` in ``[i_start, i_stop)`` into H, rss, inv00."""
-    L = 2 * R + 1
-    p = Yr.shape[1]
-    nw = W.shape[1]
+def _correlate(out, data, w):
+    """``out[i] += sum_j w[j] data[i + j]``, taps in ascending order."""
+    for j in range(w.size):
+        wj = w[j]
+        d = data[j:j + out.size]
+        for i in range(out.size):
+            out[i] += wj * d[i]
+
+
+@njit(cache=True)
+def _solve(S, i0, n, nq, p, H, rss, inv00):
+    """The local fits of lines ``i0 + i`` from their window sums ``S[:, i]``."""
     o = 2 * n - 1
-    su = np.empty(nw)        # sums of W[j, o:] U_j: Q^T X_a (real, imaginary part)
-    sui = np.empty(nw)
-    suu = np.empty(o)        # sums of r_j^m |U_j|^2
-    cr = np.empty((p, n))    # sums of r_j^a conj(U_j) Y_j
-    ci = np.empty((p, n))
-    qyr = np.empty((p, nq))  # Q^T Y
-    qyi = np.empty((p, nq))
-    yy = np.empty(p)
+    iar = o
+    iai = iar + nq * n
+    iqr = iai + nq * n
+    iqi = iqr + nq * p
+    icr = iqi + nq * p
+    ici = icr + n * p
+    iyy = ici + n * p
     G = np.empty((n, n), np.complex128)
     Lc = np.empty((n, n), np.complex128)
     b = np.empty((n, p + 1), np.complex128)
@@ -92,65 +147,28 @@ def _lines(Ur, Ui, Yr, Yi, lo, i_start, i_stop, R, n, nq, Q, W, H, rss, inv00):
     x = np.empty((n, p + 1), np.complex128)
     scale = np.empty(n)
     rd = np.empty(n)
-    for i in range(i_start, i_stop):
-        k0 = lo + i - R
-        for t in range(nw):
-            su[t] = 0.0
-            sui[t] = 0.0
-        for t in range(o):
-            suu[t] = 0.0
-        for c in range(p):
-            yy[c] = 0.0
-            for a in range(n):
-                cr[c, a] = 0.0
-                ci[c, a] = 0.0
-            for m in range(nq):
-                qyr[c, m] = 0.0
-                qyi[c, m] = 0.0
-        for j in range(L):
-            ur = Ur[k0 + j]
-            ui = Ui[k0 + j]
-            uu = ur * ur + ui * ui
-            for t in range(o):
-                suu[t] += W[j, t] * uu
-            for t in range(o, nw):
-                su[t] += W[j, t] * ur
-                sui[t] += W[j, t] * ui
-            for c in range(p):
-                yr = Yr[k0 + j, c]
-                yi = Yi[k0 + j, c]
-                yy[c] += yr * yr + yi * yi
-                pr = ur * yr + ui * yi   # conj(U) Y
-                pi = ur * yi - ui * yr
-                for a in range(n):
-                    cr[c, a] += W[j, a] * pr
-                    ci[c, a] += W[j, a] * pi
-                for m in range(nq):
-                    qyr[c, m] += Q[j, m] * yr
-                    qyi[c, m] += Q[j, m] * yi
+    for i in range(S.shape[1]):
         # normal equations G theta = b, one right-hand side per output and e_0 for inv00
         for a in range(n):
             for c in range(n):
-                sr = suu[a + c]
+                sr = S[a + c, i]
                 si = 0.0
-                for m in range(nq):
-                    ia = o + m * n + a
-                    ic = o + m * n + c
-                    sr -= su[ia] * su[ic] + sui[ia] * sui[ic]
-                    si -= su[ia] * sui[ic] - sui[ia] * su[ic]
+                for m in range(nq):  # conj(A_ma) A_mc
+                    ar, ai = S[iar + m * n + a, i], S[iai + m * n + a, i]
+                    cr, ci = S[iar + m * n + c, i], S[iai + m * n + c, i]
+                    sr -= ar * cr + ai * ci
+                    si -= ar * ci - ai * cr
                 G[a, c] = complex(sr, si)
             for c in range(p):
-                sr = cr[c, a]
-                si = ci[c, a]
-                for m in range(nq):
-                    ia = o + m * n + a
-                    sr -= su[ia] * qyr[c, m] + sui[ia] * qyi[c, m]
-                    si -= su[ia] * qyi[c, m] - sui[ia] * qyr[c, m]
+                sr = S[icr + a * p + c, i]
+                si = S[ici + a * p + c, i]
+                for m in range(nq):  # conj(A_ma) Qy_mc
+                    ar, ai = S[iar + m * n + a, i], S[iai + m * n + a, i]
+                    qr, qi = S[iqr + m * p + c, i], S[iqi + m * p + c, i]
+                    sr -= ar * qr + ai * qi
+                    si -= ar * qi - ai * qr
                 b[a, c] = complex(sr, si)
             b[a, p] = 1.0 if a == 0 else 0.0
-        for c in range(p):
-            for m in range(nq):
-                yy[c] -= qyr[c, m] * qyr[c, m] + qyi[c, m] * qyi[c, m]
         # equilibrated Cholesky G = D Lc Lc^H D, D = diag(1 / scale); reciprocals, no divisions
         for a in range(n):
             scale[a] = 1.0 / np.sqrt(max(G[a, a].real, 1e-300))
@@ -182,10 +200,13 @@ def _lines(Ur, Ui, Yr, Yi, lo, i_start, i_stop, R, n, nq, Q, W, H, rss, inv00):
                 for kk in range(ii + 1, n):
                     t -= np.conj(Lc[kk, ii]) * x[kk, c]
                 x[ii, c] = t * rd[ii]
-        inv00[i] = x[0, p].real * scale[0]
+        inv00[i0 + i] = x[0, p].real * scale[0]
         for c in range(p):
-            H[i, c] = x[0, c] * scale[0]
+            H[i0 + i, c] = x[0, c] * scale[0]
             fit = 0.0
             for a in range(n):  # theta^H b = x^H b_s (the scales cancel)
                 fit += (np.conj(x[a, c]) * b[a, c]).real
-            rss[i, c] = max(yy[c] - fit, 0.0)
+            yy = S[iyy + c, i]
+            for m in range(nq):
+                yy -= S[iqr + m * p + c, i] ** 2 + S[iqi + m * p + c, i] ** 2
+            rss[i0 + i, c] = max(yy - fit, 0.0)
