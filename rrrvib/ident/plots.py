@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -94,10 +95,28 @@ def _grid(*axes) -> None:
 
 def write_identify_figures(res: dict, out_dir) -> list[Path]:
     """Write fig08_filter.png, fig09_frf_<axis>.png and coherence_<axis>.png into ``out_dir``."""
-    from scipy.signal import sosfreqz
+    return save_figures(render_identify_figures(res), out_dir)
+
+
+def save_figures(images, out_dir) -> list[Path]:
+    """Write ``(file name, PNG bytes)`` pairs into ``out_dir``, each atomically."""
+    from ..io.atomic import atomic_path
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, png in images:
+        with atomic_path(out_dir / name, force=True) as tmp:
+            Path(tmp).write_bytes(png)
+        paths.append(out_dir / name)
+    return paths
+
+
+def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
+    """The identify figures as ``(file name, PNG bytes)``, in memory: no file is touched, so
+    they can be drawn while the stage's main file is being written."""
+    from scipy.signal import sosfreqz
+
     paths = []
     filt = res["filter"]
     fs = filt["fs_hz"]
@@ -111,7 +130,7 @@ def write_identify_figures(res: dict, out_dir) -> list[Path]:
     ax2.set_xlabel("frequency [Hz]")
     _grid(ax1, ax2)
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
-    paths.append(_save(fig, out_dir / "fig08_filter.png"))
+    paths.append(("fig08_filter.png", _png(fig)))
     f = res["freq_hz"]
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
     for a, axis in enumerate(res["axes"]):
@@ -131,7 +150,7 @@ def write_identify_figures(res: dict, out_dir) -> list[Path]:
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
         fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
-        paths.append(_save(fig, out_dir / f"fig09_frf_{axis}.png"))
+        paths.append((f"fig09_frf_{axis}.png", _png(fig)))
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
         ax.set_ylim(0, 1.05)
@@ -139,11 +158,11 @@ def write_identify_figures(res: dict, out_dir) -> list[Path]:
         ax.set_ylabel("coherence")
         _grid(ax)
         fig.suptitle(f"Coherence of p̈{axis}/f{axis}")
-        paths.append(_save(fig, out_dir / f"coherence_{axis}.png"))
+        paths.append((f"coherence_{axis}.png", _png(fig)))
     return paths
 
 
-def _save(fig, path: Path) -> Path:
-    from ..io.byproducts import save_figure
-
-    return save_figure(fig, path, dpi=110)
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=110, format="png")
+    return buf.getvalue()

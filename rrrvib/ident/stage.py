@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -83,15 +84,38 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
         prepare_dir(fig_dir, "figures")
     data = excitation_arrays(art)
     res = identify(data, cfg)
+    if plots:  # drawn in memory meanwhile (the HDF5 write releases the interpreter)
+        from .plots import render_identify_figures, save_figures
+
+        figures = _Background(render_identify_figures, res)
     path = write_artifact(output, STAGE, result_tree(res, data["q_config_rad"]),
                           config_text=config_text, seed=cfg["seed"], inputs={"excite": art.path},
                           force=force)
     if plots:
-        from .plots import write_identify_figures
-
         with by_product(fig_dir):  # the identification itself is written and complete
-            write_identify_figures(res, fig_dir)
+            save_figures(figures.result(), fig_dir)
     return path
+
+
+class _Background:
+    """``fn(*args)`` in a daemon thread; :meth:`result` waits and returns or re-raises."""
+
+    def __init__(self, fn, *args):
+        self._out = self._exc = None
+        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn, args):
+        try:
+            self._out = fn(*args)
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the waiting thread
+            self._exc = exc
+
+    def result(self):
+        self._thread.join()
+        if self._exc is not None:
+            raise self._exc
+        return self._out
 
 
 def frf_frd(art: Artifact, config: int, axis: str, channel: str | None = None):
