@@ -8,6 +8,8 @@ nominal model and a multiplicative uncertainty weight; plus the accelerometer ba
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..errors import RrrvibError
@@ -92,64 +94,81 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
     n_cfg, n_ax = force.shape[:2]
     if opts.f_max_hz >= fs / 2:
         raise IdentificationError(f"[identify] f_max_hz = {opts.f_max_hz} must be below Nyquist ({fs / 2} Hz)")
-    H = coh = var = freq = None
+    H = coh = var = freq = band = None
     total, done = n_cfg * n_ax, 0
-    for c in range(n_cfg):
+    # each configuration's fit runs in a worker thread while the next FRFs are estimated (the
+    # LPM kernel releases the interpreter); failures are raised below in configuration order
+    pool = ThreadPoolExecutor(max_workers=1)
+    fits = {}
+    try:
+        for c in range(n_cfg):
+            for a, axis in enumerate(axes):
+                ch = AXES.index(axis)
+                u = force[c, a, :, ch]
+                _check_record(u, f"configuration {c + 1} axis {axis}", fs, opts)
+                f, Hc, cc, vc = estimate_frf(u, accel[c, a], fs, opts)
+                if H is None:
+                    freq = f
+                    shape = (n_cfg, n_ax, 3, f.size)
+                    H, coh, var = np.zeros(shape, complex), np.zeros(shape), np.zeros(shape)
+                    band = (freq >= opts.fit_f_min_hz) & (freq <= opts.fit_f_max_hz)
+                H[c, a], coh[c, a], var[c, a] = Hc.T, cc.T, vc.T
+                fits[a, c] = pool.submit(_fit_config, freq, H[c, a, ch], coh[c, a, ch],
+                                         var[c, a, ch], band, f"configuration {c + 1} axis {axis}",
+                                         opts)
+                done += 1
+                if progress:
+                    progress(done, total)
+        out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
+               "variance": var, "axes": axes, "options": opts}
         for a, axis in enumerate(axes):
-            u = force[c, a, :, AXES.index(axis)]
-            _check_record(u, f"configuration {c + 1} axis {axis}", fs, opts)
-            f, Hc, cc, vc = estimate_frf(u, accel[c, a], fs, opts)
-            if H is None:
-                freq = f
-                shape = (n_cfg, n_ax, 3, f.size)
-                H, coh, var = np.zeros(shape, complex), np.zeros(shape), np.zeros(shape)
-            H[c, a], coh[c, a], var[c, a] = Hc.T, cc.T, vc.T
-            done += 1
-            if progress:
-                progress(done, total)
-    band = (freq >= opts.fit_f_min_hz) & (freq <= opts.fit_f_max_hz)
-    out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
-           "variance": var, "axes": axes, "options": opts}
-    for a, axis in enumerate(axes):
-        out[axis] = _identify_axis(freq, H[:, a, AXES.index(axis)], coh[:, a, AXES.index(axis)],
-                                   var[:, a, AXES.index(axis)], band, axis, opts)
+            ch = AXES.index(axis)
+            out[axis] = _identify_axis(freq, H[:, a, ch], coh[:, a, ch], band, axis, opts,
+                                       [fits[a, c] for c in range(n_cfg)])
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
     return out
 
 
-def _identify_axis(freq, H, coh, var, band, axis, opts: IdentifyOptions) -> dict:
-    n_cfg = H.shape[0]
+def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions):
+    """The fit of one configuration's FRF: ``(model, modal frequencies, dampings, fit error dB)``."""
+    reliable = (coh >= opts.coherence_min) & band
+    frac = reliable.sum() / max(1, band.sum())
+    if frac < opts.min_reliable_fraction:
+        raise IdentificationError(
+            f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
+            f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
+            f"(need {100 * opts.min_reliable_fraction:.0f} %)")
+    if opts.fit_weight == "variance":
+        w = frf_weight(H, var=var)
+    elif opts.fit_weight == "coherence":
+        w = frf_weight(H, coh=coh)
+    else:
+        w = np.ones(freq.size)
+    w = np.where(coh >= opts.coherence_min, w, 0.0)
+    try:
+        G, _ = fit_tf(freq, H, nb=opts.fit_nb, na=opts.fit_na, weight=w,
+                      f_min_hz=opts.fit_f_min_hz, f_max_hz=opts.fit_f_max_hz,
+                      delay_s=opts.fit_delay_s, max_lines=opts.fit_max_lines)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise IdentificationError(f"{name}: fit failed: {exc}") from None
+    poles = G.poles()
+    if not np.all(np.isfinite(poles)) or np.any(poles.real >= 0):
+        raise IdentificationError(f"{name}: fitted model is unstable (poles {np.round(poles, 1)})")
+    f_m, z_m = modal_parameters(G)
+    resid = 20 * np.log10(np.abs(frequency_response(G, freq[reliable]) / H[reliable]))
+    return G, f_m, z_m, float(np.max(np.abs(resid))) if resid.size else np.nan
+
+
+def _identify_axis(freq, H, coh, band, axis, opts: IdentifyOptions, fits) -> dict:
     reliable = (coh >= opts.coherence_min) & band
     models, fn, zeta, err_db = [], [], [], []
-    for c in range(n_cfg):
-        name = f"configuration {c + 1} axis {axis}"
-        frac = reliable[c].sum() / max(1, band.sum())
-        if frac < opts.min_reliable_fraction:
-            raise IdentificationError(
-                f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
-                f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
-                f"(need {100 * opts.min_reliable_fraction:.0f} %)")
-        if opts.fit_weight == "variance":
-            w = frf_weight(H[c], var=var[c])
-        elif opts.fit_weight == "coherence":
-            w = frf_weight(H[c], coh=coh[c])
-        else:
-            w = np.ones(freq.size)
-        w = np.where(coh[c] >= opts.coherence_min, w, 0.0)
-        try:
-            G, _ = fit_tf(freq, H[c], nb=opts.fit_nb, na=opts.fit_na, weight=w,
-                          f_min_hz=opts.fit_f_min_hz, f_max_hz=opts.fit_f_max_hz,
-                          delay_s=opts.fit_delay_s, max_lines=opts.fit_max_lines)
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise IdentificationError(f"{name}: fit failed: {exc}") from None
-        poles = G.poles()
-        if not np.all(np.isfinite(poles)) or np.any(poles.real >= 0):
-            raise IdentificationError(f"{name}: fitted model is unstable (poles {np.round(poles, 1)})")
-        f_m, z_m = modal_parameters(G)
+    for fit in fits:  # the first failing configuration raises
+        G, f_m, z_m, e = fit.result()
         models.append(G)
         fn.append(f_m)
         zeta.append(z_m)
-        resid = 20 * np.log10(np.abs(frequency_response(G, freq[reliable[c]]) / H[c, reliable[c]]))
-        err_db.append(float(np.max(np.abs(resid))) if resid.size else np.nan)
+        err_db.append(e)
     n_modes = min(len(f) for f in fn)
     if n_modes == 0:
         raise IdentificationError(f"axis {axis}: the fitted models have no resonant mode")

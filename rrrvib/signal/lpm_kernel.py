@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def lpm_lines(U, Y, lo, hi, R, order, Q):
     """``H``, residual sum of squares and ``[(K^H K)^-1]_00`` for lines ``lo .. hi``.
 
