@@ -5,7 +5,11 @@ Each stage runs as its own `rrrvib` process (what a user runs), in a scratch run
 (bench/_run/); its wall time is measured around the process and its peak memory is the child's
 max RSS (os.wait4). Writes bench/results.json and prints a Markdown table.
 
-    .venv/bin/python bench/run_all.py [--config configs/default.toml] [--skip-hinfsyn]
+    .venv/bin/python bench/run_all.py [--config configs/default.toml] [--repeat 3] [--skip-hinfsyn]
+
+A stage that takes under 10 s runs ``--repeat`` times and reports the median (every run is
+kept in the JSON): on a shared machine single runs of a few seconds vary by 10-20 %, and the
+first run after a change also fills numba's cache.
 """
 
 from __future__ import annotations
@@ -63,18 +67,28 @@ def time_process(argv: list[str]) -> dict:
             "stderr_tail": err[-1] if err else ""}
 
 
-def run_stages(config: str, run_dir: Path) -> dict:
+REPEAT_BELOW_S = 10.0
+
+
+def run_stages(config: str, run_dir: Path, repeat: int = 3) -> dict:
     exe = str(Path(sys.executable).with_name("rrrvib"))
     run_dir.mkdir(parents=True, exist_ok=True)
     out = {}
     for name, (target, argv) in STAGES.items():
-        r = time_process([exe, *argv(str(run_dir), config)])
+        runs = [time_process([exe, *argv(str(run_dir), config)])]
+        while (len(runs) < repeat and runs[0]["exit"] in (0, 1)
+               and runs[0]["wall_s"] < REPEAT_BELOW_S):
+            runs.append(time_process([exe, *argv(str(run_dir), config)]))
+        order = sorted(range(len(runs)), key=lambda i: runs[i]["wall_s"])
+        r = dict(runs[order[len(runs) // 2]])  # the median run
+        r["runs_wall_s"] = [x["wall_s"] for x in runs]
         r["target_s"] = target
         # validate exits 1 when a requirement fails; its timing still counts
         r["ok"] = r["exit"] == 0 or (name == "validate" and r["exit"] == 1)
         out[name] = r
-        print(f"  {name:9s} {r['wall_s']:7.1f} s  {r['peak_rss_mb']:7.0f} MB  exit {r['exit']}",
-              file=sys.stderr)
+        runs_txt = ", ".join(f"{w:.2f}" for w in r["runs_wall_s"])
+        print(f"  {name:9s} {r['wall_s']:7.2f} s  {r['peak_rss_mb']:7.0f} MB  exit {r['exit']}"
+              f"  (runs: {runs_txt})", file=sys.stderr)
         if not r["ok"]:
             break
     return out
@@ -88,7 +102,9 @@ def markdown(results: dict) -> str:
              "| stage | wall [s] | target [s] | CPU [s] | peak RSS [MB] |",
              "|---|---:|---:|---:|---:|"]
     for name, r in results["stages"].items():
-        lines.append(f"| {name} | {r['wall_s']:.1f} | {r['target_s']:g} | {r['cpu_s']:.1f} | "
+        wall = f"{r['wall_s']:.1f}" if len(r.get("runs_wall_s", [])) < 2 else (
+            f"{r['wall_s']:.2f} (median of {len(r['runs_wall_s'])})")
+        lines.append(f"| {name} | {wall} | {r['target_s']:g} | {r['cpu_s']:.1f} | "
                      f"{r['peak_rss_mb']:.0f} |")
     p = results["pipeline"]
     lines.append(f"| **pipeline** | **{p['wall_s']:.1f}** | {p['target_s']:g} | "
@@ -105,13 +121,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "default.toml"))
     ap.add_argument("--skip-hinfsyn", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each stage under 10 s (the median is reported)")
     ap.add_argument("--out", default=str(HERE / "results.json"))
     args = ap.parse_args(argv)
     results = {"machine": machine(), "config": args.config,
                "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     run_dir = HERE / "_run"
     print("stages:", file=sys.stderr)
-    results["stages"] = run_stages(args.config, run_dir)
+    results["stages"] = run_stages(args.config, run_dir, max(1, args.repeat))
     sys.path.insert(0, str(HERE))
     st = results["stages"].values()
     results["pipeline"] = {"wall_s": sum(r["wall_s"] for r in st),
