@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.lapack import dpotrf as _potrf
 
 __all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp", "dense_terms", "pair_matrices"]
 
@@ -239,10 +240,17 @@ class SDPResult:
     dinf: float
 
 
-def _max_step(S, dS):
-    """Largest ``a`` (capped at 1e30) with ``S + a dS >= 0`` for ``S > 0``."""
+def _inv_chol(S):
+    """``L^{-1}`` of the Cholesky factor ``S = L L^T``."""
     L = np.linalg.cholesky(S)
-    Li = sla.solve_triangular(L, np.eye(S.shape[0]), lower=True)
+    return sla.solve_triangular(L, np.eye(S.shape[0]), lower=True)
+
+
+def _max_step(S, dS, Li=None):
+    """Largest ``a`` (capped at 1e30) with ``S + a dS >= 0`` for ``S > 0``; ``Li`` is
+    :func:`_inv_chol` of ``S`` when known."""
+    if Li is None:
+        Li = _inv_chol(S)
     lam = np.linalg.eigvalsh(Li @ dS @ Li.T)[0]
     return 1e30 if lam >= 0 else -1.0 / lam
 
@@ -292,6 +300,17 @@ def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, verbose=False):
         raise SDPFailure(str(exc)) from None
 
 
+def _cho_inplace(M):
+    """Lower Cholesky factor of ``M`` (its lower triangle) overwriting ``M``, in the form of
+    ``scipy.linalg.cho_factor``; None when ``M`` is not positive definite."""
+    L, info = _potrf(M, lower=1, overwrite_a=1, clean=0)
+    if info > 0:
+        return None
+    if info < 0:
+        raise np.linalg.LinAlgError(f"potrf: illegal argument {-info}")
+    return L, True
+
+
 class _Stop(Exception):
     def __init__(self, msg, acceptable=None):
         super().__init__(msg)
@@ -334,21 +353,24 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
                 return acceptable
             if not np.isfinite(mu) or mu > 1e14 or np.linalg.norm(x) > 1e9:
                 raise _Stop(f"divergence at iteration {it} (mu = {mu:.3g})", acceptable)
-            Si = []
-            for Sj in S:
-                L = np.linalg.cholesky(Sj)
-                Li = sla.solve_triangular(L, np.eye(Sj.shape[0]), lower=True)
-                Si.append(Li.T @ Li)
-            M = np.zeros((m, m))
-            for b, Sij, Zj in zip(blocks, Si, Z):
-                b.schur(Sij, Zj, M)
-            try:
-                cf = sla.cho_factor(M, lower=True, check_finite=False)
-            except np.linalg.LinAlgError:
+            # inverse Cholesky factors of S and Z, shared by S^-1 and both step lengths
+            LiS = [_inv_chol(Sj) for Sj in S]
+            LiZ = [_inv_chol(Zj) for Zj in Z]
+            Si = [Li.T @ Li for Li in LiS]
+
+            def schur():
+                M = np.zeros((m, m))
+                for b, Sij, Zj in zip(blocks, Si, Z):
+                    b.schur(Sij, Zj, M)
+                return M
+
+            # factorised in place; M is formed again in the (rare) case of a regularised retry
+            cf = _cho_inplace(schur())
+            if cf is None:
+                M = schur()
                 M += 1e-12 * np.max(np.abs(np.diag(M))) * np.eye(m)
-                try:
-                    cf = sla.cho_factor(M, lower=True, check_finite=False)
-                except np.linalg.LinAlgError:
+                cf = _cho_inplace(M)
+                if cf is None:
                     raise _Stop(f"Schur complement not positive definite at iteration {it}",
                                 acceptable)
 
@@ -366,8 +388,8 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
                 return dx, dS, dZ
 
             def steps(dS, dZ):
-                ap = min(_max_step(Sj, dSj) for Sj, dSj in zip(S, dS))
-                ad = min(_max_step(Zj, dZj) for Zj, dZj in zip(Z, dZ))
+                ap = min(_max_step(Sj, dSj, Li) for Sj, dSj, Li in zip(S, dS, LiS))
+                ad = min(_max_step(Zj, dZj, Li) for Zj, dZj, Li in zip(Z, dZ, LiZ))
                 return ap, ad
 
             Rc = [-(Sj @ Zj) for Sj, Zj in zip(S, Z)]
