@@ -73,7 +73,20 @@ def test_progress_and_options():
     ({"axes": ["w"]}, "axes"),
     ({"duration_s": 0}, "duration_s"),
     ({"band_hz": [100, 10]}, "band_hz"),
+    ({"force_rms_n": 0.0}, "force_rms_n must be > 0"),
+    ({"force_rms_n": {"y": 2.0}}, "no level for axis z"),
+    ({"force_rms_n": {"y": 2.0, "z": -1.0}}, r"force_rms_n\.z must be > 0"),
+    ({"force_rms_n": {"y": 2.0, "z": 1.0, "w": 1.0}}, "unknown axis w"),
 ])
 def test_bad_excite_options(excite, match):
     with pytest.raises(TwinConfigError, match=match):
         run_excitation({"seed": 0, "excite": excite})
+
+
+def test_force_level_per_axis_scales_only_that_axis(dataset):
+    """A per-axis table scales each axis's record; the other axis's records are bitwise the same
+    as with the scalar level (same seeds)."""
+    d = run_excitation(small_cfg(force_rms_n={"y": 2.0, "z": 8.0}))
+    np.testing.assert_array_equal(d["force_3_n"][:, 0], dataset["force_3_n"][:, 0])
+    np.testing.assert_array_equal(d["accel_3_m_s2"][:, 0], dataset["accel_3_m_s2"][:, 0])
+    np.testing.assert_allclose(d["force_3_n"][:, 1], 4.0 * dataset["force_3_n"][:, 1], rtol=1e-12)

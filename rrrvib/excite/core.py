@@ -49,10 +49,10 @@ def excite_options(cfg: dict) -> dict:
     if not axes or any(a not in AXES for a in axes) or len(set(axes)) != len(axes):
         raise TwinConfigError(f"[excite] axes must be distinct entries of x, y, z, got {axes}")
     opt["axes"] = axes
-    for key in ("duration_s", "force_rms_n"):
-        if not float(opt[key]) > 0:
-            raise TwinConfigError(f"[excite] {key} must be > 0, got {opt[key]}")
-        opt[key] = float(opt[key])
+    if not float(opt["duration_s"]) > 0:
+        raise TwinConfigError(f"[excite] duration_s must be > 0, got {opt['duration_s']}")
+    opt["duration_s"] = float(opt["duration_s"])
+    opt["force_rms_n"] = _force_levels(opt["force_rms_n"], axes)
     opt["warmup_s"] = float(opt["warmup_s"])
     if opt["warmup_s"] < 0:
         raise TwinConfigError(f"[excite] warmup_s must be >= 0, got {opt['warmup_s']}")
@@ -71,6 +71,29 @@ def excite_options(cfg: dict) -> dict:
     opt["runs_per_batch"] = int(opt["runs_per_batch"])
     opt["record_observer"] = bool(opt["record_observer"])
     return opt
+
+
+def _force_levels(value, axes: list[str]) -> dict[str, float]:
+    """``force_rms_n``: one level for every axis, or a table ``{y = 2.0, z = 8.0}`` per axis."""
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(AXES))
+        if unknown:
+            raise TwinConfigError(f"[excite] force_rms_n: unknown axis {', '.join(unknown)}")
+        missing = [a for a in axes if a not in value]
+        if missing:
+            raise TwinConfigError(f"[excite] force_rms_n has no level for axis {', '.join(missing)}")
+        levels = {a: value[a] for a in axes}
+    else:
+        levels = {a: value for a in axes}
+    for axis, level in levels.items():
+        try:
+            ok = float(level) > 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            where = f"force_rms_n.{axis}" if isinstance(value, dict) else "force_rms_n"
+            raise TwinConfigError(f"[excite] {where} must be > 0, got {level}")
+    return {a: float(v) for a, v in levels.items()}
 
 
 def design_configurations(cfg: dict) -> np.ndarray:
@@ -158,7 +181,7 @@ def run_excitation(cfg: dict, progress=None) -> dict:
             ic, ia = divmod(e, n_ax)
             f_seq, n_seq = children[e].spawn(2)
             f_ext[j, :, AXES.index(axes[ia])] = band_limited_noise(
-                np.random.default_rng(f_seq), n_tot, fs, opt["band_hz"], opt["force_rms_n"])
+                np.random.default_rng(f_seq), n_tot, fs, opt["band_hz"], opt["force_rms_n"][axes[ia]])
             noise_seqs.append(n_seq)
             q_ref[j, 0] = q_cfg[ic]
         zeros = np.zeros((nb, 1, 3))
