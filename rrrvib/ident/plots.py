@@ -132,6 +132,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
     paths.append(("fig08_filter.png", _png(fig)))
     f = res["freq_hz"]
+    opts = res["options"]
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
     for a, axis in enumerate(res["axes"]):
         ch = "xyz".index(axis)
@@ -140,10 +141,15 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         fig, (m_ax, p_ax) = _figure((7, 6), 2)
         m_ax.semilogx(*_joined(f, 20 * np.log10(np.abs(H))), color="0.6", lw=0.5)
         p_ax.semilogx(*_joined(f, np.degrees(np.angle(H))), color="0.6", lw=0.5)
-        fits = [20 * np.log10(np.abs(frequency_response(m, f_model))) for m in ax_res["models"]]
-        m_ax.semilogx(*_joined(f_model, fits), color="C0", lw=0.8)
+        fits = [frequency_response(m, f_model) for m in ax_res["models"]]
+        m_ax.semilogx(*_joined(f_model, [20 * np.log10(np.abs(r)) for r in fits]), color="C0", lw=0.8)
+        p_ax.semilogx(*_joined(f_model, [np.degrees(np.angle(r)) for r in fits]), color="C0", lw=0.8)
         Gn = frequency_response(ax_res["G_nom"], f_model)
         m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gn)), color="C3", lw=1.5, label="nominal")
+        p_ax.semilogx(f_model, np.degrees(np.angle(Gn)), color="C3", lw=1.0)
+        for ax_ in (m_ax, p_ax):  # the band the models are fitted on
+            ax_.axvspan(opts.fit_f_min_hz, opts.fit_f_max_hz, color="C2", alpha=0.07, lw=0,
+                        label="fit band" if ax_ is m_ax else None)
         m_ax.legend(loc="lower right")
         m_ax.set_ylabel(f"|p̈{axis}/f{axis}| [dB (m/s²)/N]")
         p_ax.set_ylabel("phase [deg]")
