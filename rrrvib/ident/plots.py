@@ -132,7 +132,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
     paths.append(("fig08_filter.png", _png(fig)))
     f = res["freq_hz"]
-    opts = res["options"]
+    opts = res.get("options")
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
     for a, axis in enumerate(res["axes"]):
         ch = "xyz".index(axis)
@@ -147,7 +147,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         Gn = frequency_response(ax_res["G_nom"], f_model)
         m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gn)), color="C3", lw=1.5, label="nominal")
         p_ax.semilogx(f_model, np.degrees(np.angle(Gn)), color="C3", lw=1.0)
-        for ax_ in (m_ax, p_ax):  # the band the models are fitted on
+        for ax_ in (m_ax, p_ax) if opts is not None else ():  # the band the models are fitted on
             ax_.axvspan(opts.fit_f_min_hz, opts.fit_f_max_hz, color="C2", alpha=0.07, lw=0,
                         label="fit band" if ax_ is m_ax else None)
         m_ax.legend(loc="lower right")
