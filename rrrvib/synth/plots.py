@@ -48,14 +48,17 @@ def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
     ax_m.set_ylabel("|P C F| [dB]")
     ph = np.degrees(np.unwrap(np.angle(L)))
     ax_p.semilogx(f, ph, lw=1.2)
+    lines = []
     for fc, pm in zip(m.crossover_freqs_hz, m.phase_margins_deg):
         ax_m.axvline(fc, color="C3", lw=0.6, ls="--")
         ax_p.axvline(fc, color="C3", lw=0.6, ls="--")
-        ax_m.annotate(f"PM {abs(pm):.0f}°", (fc, 0.0), xytext=(3, 6), textcoords="offset points",
-                      fontsize=7, color="C3")
+        lines.append(f"PM {abs(pm):.0f}° at {fc:.1f} Hz")
     if np.isfinite(m.gm_freq_hz):
         ax_m.axvline(m.gm_freq_hz, color="C2", lw=0.6, ls=":")
-        ax_m.annotate(f"GM {m.gm_db:.1f} dB", (m.gm_freq_hz, -m.gm_db), fontsize=7, color="C2")
+        lines.append(f"GM {m.gm_db:.1f} dB at {m.gm_freq_hz:.1f} Hz")
+    # one legend-like box (crossovers a few Hz apart would print labels on top of each other)
+    ax_m.text(0.02, 0.04, "\n".join(lines), transform=ax_m.transAxes, fontsize=7, va="bottom",
+              bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "lw": 0.5})
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("frequency [Hz]")
     ax_m.set_title(f"open loop, |PM| = {abs(m.pm_deg):.1f}° at {m.pm_freq_hz:.1f} Hz, "
