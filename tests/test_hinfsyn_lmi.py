@@ -233,3 +233,45 @@ def test_projected_blocks_equal_the_projected_lmis():
     fixed = pr.ga_blocks(m, gamma=0.8)
     for blk, L in zip(fixed, ga_lmis_np(p, X, Y, 0.8)):
         assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
+
+
+def test_joint_margin_block_equals_sgc_lmi():
+    # the pair block of the joint margin step against the SGC LMI assembled from its pieces
+    from rrrvib.synth.lmi import _EPS, _joint_hinf_block, _unpack_sym
+    from rrrvib.synth.lmi_blocks import sgc_fixed_lyapunov
+    from rrrvib.synth.plant_checks import partition_plant
+
+    P, ny, nu = compleib("AC1")
+    p = partition_plant(P, ny, nu)
+    n, ncon, nmeas = p.n, p.B2.shape[1], p.C2.shape[0]
+    nt, nr, nc = n * (n + 1) // 2, n + ncon, n + nmeas
+    blk = _joint_hinf_block(p, 0.7, nt, 2 * nt)
+    x = np.random.default_rng(11).standard_normal(2 * nt + nr * nc + 1)
+    X, Y = _unpack_sym(x[:nt], n), _unpack_sym(x[nt:2 * nt], n)
+    W = x[2 * nt:2 * nt + nr * nc].reshape(nr, nc)
+    Psi, Pm, Qm = sgc_fixed_lyapunov(p, X, Y, 0.7)
+    T = Pm @ W @ Qm.T
+    ref = -(Psi + T + T.T) - _EPS * np.eye(Psi.shape[0])
+    assert np.allclose(blk.value(x), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_compleib_ac1_near_zero_optimum_by_ipm_alone():
+    # gamma_opt ~ 8e-7: the projected LMIs' X, Y leave the fixed-X, Y controller LMI without a
+    # usable interior, and the margin step in X, Y, Ah .. Dh together delivers
+    P, ny, nu = compleib("AC1")
+    K, _, gam, info = hinfsyn_lmi(P, ny, nu, engine="ipm")
+    check_result(P, ny, nu, K, gam, info)
+    assert 5e-7 < info["gamma_lmi"] < 1.2e-6
+    assert all(s["engine"] == "ipm" for s in info["steps"])
+    assert [s["step"] for s in info["steps"]][-1] == "margin (joint)"
+
+
+def test_compleib_rea3_large_gamma_by_ipm_alone():
+    # gamma ~ 74: the optimal largest eigenvalue of the controller LMI is about -1e-7, below
+    # the relative tolerance; the cvxpy + Clarabel route reached 74.2513 for this plant
+    P, ny, nu = compleib("REA3")
+    K, _, gam, info = hinfsyn_lmi(P, ny, nu, engine="ipm")
+    check_result(P, ny, nu, K, gam, info)
+    assert info["gamma_lmi"] == pytest.approx(74.2515, rel=1e-4)
+    assert gam == pytest.approx(74.2513, rel=1e-3)
+    assert [s["step"] for s in info["steps"]] == ["gamma", "size", "margin", "controller"]

@@ -121,3 +121,19 @@ def test_infeasible_problem_raises():
     b2 = LMIBlock(F0=np.zeros((1, 1)), dense_idx=np.array([0]), dense_F=-np.eye(1)[None])
     with pytest.raises(SDPFailure):
         solve_sdp(np.array([1.0]), [b1, b2], maxit=40)
+
+
+def test_level_settles_the_sign_of_a_tiny_optimum():
+    # lambda_max(A0) = -1e-7: at tol 1e-5 the iteration stops with c^T x above zero, with
+    # level = 0 it goes on until a point below zero is found
+    rng = np.random.default_rng(7)
+    k = 6
+    A0 = rng.standard_normal((k, k))
+    A0 = A0 + A0.T
+    A0 -= (np.linalg.eigvalsh(A0)[-1] + 1e-7) * np.eye(k)
+    blk = LMIBlock(F0=-A0, dense_idx=np.array([0]), dense_F=np.eye(k)[None])
+    loose = solve_sdp(np.array([1.0]), [blk], tol=1e-5)
+    assert loose.x[0] > 0.0
+    res = solve_sdp(np.array([1.0]), [blk], tol=1e-5, level=0.0)
+    assert -1e-7 - 1e-12 <= res.x[0] < 0.0
+    assert res.dobj <= -1e-7 + 1e-12

@@ -199,9 +199,9 @@ class _Projected:
         return out
 
 
-def _ipm(c, blocks, tol):
+def _ipm(c, blocks, tol, level=None):
     t0 = time.perf_counter()
-    res = solve_sdp(c, blocks, tol=tol, verbose=_VERBOSE)
+    res = solve_sdp(c, blocks, tol=tol, level=level, verbose=_VERBOSE)
     return res, time.perf_counter() - t0
 
 
@@ -243,10 +243,67 @@ def _fast_controller_vars(p, X, Y, gamma, tol):
     cvec = np.zeros(mW + 1)
     cvec[mW] = 1.0
     setup = time.perf_counter() - t0
-    res, solve_s = _ipm(cvec, [blk], tol)
+    # only the sign of the optimal largest eigenvalue matters: settle it beyond tol
+    res, solve_s = _ipm(cvec, [blk], tol, level=0.0)
     W = res.x[:mW].reshape(nr, nc)
     vals = {"X": X, "Y": Y, "Ah": W[:n, :n], "Bh": W[:n, n:], "Ch": W[n:, :n], "Dh": W[n:, n:]}
     return vals, float(res.x[mW]), res.iterations, setup, solve_s
+
+
+def _joint_hinf_block(p, gamma, nt, off_w):
+    """``-(LHS of SGC eq. (34)) - eps I >= 0`` in ``x = [svec X, svec Y, vec W, ...]``.
+
+    With :func:`rrrvib.synth.lmi_blocks.sgc_fixed_lyapunov` the left-hand side is
+    ``Psi(X, Y) + sym(P W Q^T)``, and ``Psi(X, Y) - Psi(0, 0) = sym(Px X Qx^T) +
+    sym(Py Y Qy^T)`` in the block order ``(x, x, w, z)`` with ``Px = [A; 0; 0; C1]``,
+    ``Qx = [I; 0; 0; 0]``, ``Py = [0; I; 0; 0]``, ``Qy = [0; A^T; B1^T; 0]``: one pair block
+    with the outer factors side by side. An entry of ``W`` carries its own term twice (factor
+    1/2) so that all pairs have the twin form of the symmetric ``X`` and ``Y``.
+    """
+    n, nw, nz = p.n, p.B1.shape[1], p.C1.shape[0]
+    ncon, nmeas = p.B2.shape[1], p.C2.shape[0]
+    Psi0, Pw, Qw = sgc_fixed_lyapunov(p, np.zeros((n, n)), np.zeros((n, n)), gamma)
+    k = Psi0.shape[0]
+    Px, Qx, Py, Qy = (np.zeros((k, n)) for _ in range(4))
+    Px[:n] = p.A
+    Px[2 * n + nw:] = p.C1
+    Qx[:n] = np.eye(n)
+    Py[n:2 * n] = np.eye(n)
+    Qy[n:2 * n] = p.A.T
+    Qy[2 * n:2 * n + nw] = p.B1.T
+    ia, ib, sf = _sym_index(n)
+    nr, nc = n + ncon, n + nmeas
+    wr, wc = (a.ravel() for a in np.meshgrid(np.arange(nr), np.arange(nc), indexing="ij"))
+    r = np.concatenate([ia, n + ia, 2 * n + wr])
+    c = np.concatenate([ib, n + ib, 2 * n + wc])
+    r2 = np.concatenate([ib, n + ib, 2 * n + wr])
+    c2 = np.concatenate([ia, n + ia, 2 * n + wc])
+    sv = -np.concatenate([sf, sf, np.full(wr.size, 0.5)])
+    idx = np.concatenate([np.arange(2 * nt), off_w + np.arange(nr * nc)])
+    return LMIBlock(F0=-Psi0 - _EPS * np.eye(k), pair_idx=idx, P=np.hstack([Px, Py, Pw]),
+                    Q=np.hstack([Qx, Qy, Qw]), r=r, c=c, r2=r2, c2=c2, s=sv)
+
+
+def _fast_margin_joint(p, gamma, t_bound, tol):
+    """Step (3) in ``X, Y`` and ``Ah .. Dh`` together (the full SGC LMI, as on the cvxpy
+    route), for plants where the projected LMIs leave the fixed-``X, Y`` controller LMI
+    without a numerically usable interior; (vals, mu, iters, setup, solve)."""
+    t0 = time.perf_counter()
+    n, ncon, nmeas = p.n, p.B2.shape[1], p.C2.shape[0]
+    pr = _Projected(p)
+    nr, nc = n + ncon, n + nmeas
+    off_w = 2 * pr.nt
+    m = off_w + nr * nc + 1
+    blocks = ([_joint_hinf_block(p, gamma, pr.nt, off_w), pr.coupling_block(mu_idx=m - 1)]
+              + pr.bound_blocks(t_bound=t_bound))
+    cvec = np.zeros(m)
+    cvec[m - 1] = -1.0
+    setup = time.perf_counter() - t0
+    res, solve_s = _ipm(cvec, blocks, tol)
+    X, Y = pr.XY(res.x)
+    W = res.x[off_w:off_w + nr * nc].reshape(nr, nc)
+    vals = {"X": X, "Y": Y, "Ah": W[:n, :n], "Bh": W[:n, n:], "Ch": W[n:, :n], "Dh": W[n:, n:]}
+    return vals, float(res.x[m - 1]), res.iterations, setup, solve_s
 
 
 def _controller(ps, vals, w0, D22, alpha, dt):
@@ -424,9 +481,15 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
                                                                _IPM_TOL[stage])
                 out = vals if lam < 0.0 else None
                 st = "optimal" if out is not None else f"not strictly feasible (lmax {lam:.3g})"
+            elif stage == "margin (joint)":
+                vals, mu, its, su, so = _fast_margin_joint(ps, g, tb, _IPM_TOL["margin"])
+                out = vals if mu > 0.0 else None
+                st = "optimal" if out is not None else f"[[X, I], [I, Y]] singular (mu {mu:.3g})"
             else:
                 X, Y, val, its, su, so = _fast_xy(ps, stage, g, tb, _IPM_TOL[stage])
                 out, st = (X, Y, val), "optimal"
+                if stage == "margin" and not val > 0.0:
+                    out, st = None, f"[[X, I], [I, Y]] singular (mu {val:.3g})"
         except SDPFailure as exc:
             if engine == "ipm":
                 raise SynthesisError("solver", f"interior-point {stage} step: {exc}") from None
@@ -438,7 +501,7 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
                       "setup_s": su, "solve_s": so})
         timings["setup_s"] += su
         timings["solve_s"] += so
-        if out is None and engine == "ipm":
+        if out is None and engine == "ipm" and stage != "controller":
             raise SynthesisError("solver", f"controller LMI at gamma = {g:.6g}: {st}")
         return out
 
@@ -465,12 +528,18 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
         candidates = []
         if use_ipm:
             r = run_ipm("size", g_target)
+            t_bound = _SIZE_SLACK * max(r[2], 1.0) if r is not None else None
             if r is not None:
-                r = run_ipm("margin", g_target, _SIZE_SLACK * max(r[2], 1.0))
+                r = run_ipm("margin", g_target, t_bound)
+            vals = None
             if r is not None:
                 vals = run_ipm("controller", g_target, {"X": r[0], "Y": r[1]})
-                if vals is not None:
-                    candidates.append((vals, "optimal"))
+            if vals is None and t_bound is not None:
+                # no usable controller for the X, Y of the projected LMIs: solve the margin
+                # step in X, Y and the controller variables together
+                vals = run_ipm("margin (joint)", g_target, t_bound)
+            if vals is not None:
+                candidates.append((vals, "optimal"))
         if not candidates:
             vals_size, _, t_min, st = run("size", g_target)
             if vals_size is None:

@@ -255,7 +255,7 @@ def _max_step(S, dS, Li=None):
     return 1e30 if lam >= 0 else -1.0 / lam
 
 
-def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, verbose=False):
+def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, level=None, verbose=False):
     """Minimise ``c^T x`` subject to the LMIs ``blocks``.
 
     Parameters
@@ -267,6 +267,11 @@ def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, verbose=False):
     maxit : int
     x0 : (m,) array_like, optional
         Starting point (need not be feasible).
+    level : float, optional
+        For a feasibility question "is the optimum below ``level``?": the iteration does not
+        stop at ``tol`` while the primal objective is at or above ``level`` and the dual
+        objective below it (the answer still undecided), and goes on until one side is
+        settled, the iteration stalls or ``maxit`` is reached.
 
     Returns
     -------
@@ -292,7 +297,7 @@ def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, verbose=False):
         S.append(zeta * np.eye(b.k))
         Z.append(np.eye(b.k) * max(1.0, nc / np.sqrt(b.k)))
     try:
-        return _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose)
+        return _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, level, verbose)
     except (np.linalg.LinAlgError, _Stop) as exc:
         acc = getattr(exc, "acceptable", None)
         if acc is not None:
@@ -317,7 +322,7 @@ class _Stop(Exception):
         self.acceptable = acceptable
 
 
-def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
+def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, level, verbose):
     m = c.size
     acceptable = None
     last_gap = np.inf
@@ -340,9 +345,15 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, verbose):
                 print(f"{it:3d} p={pobj:+.8e} d={dobj:+.8e} gap={rel_gap:.1e} pinf={pinf:.1e} "
                       f"dinf={dinf:.1e} mu={mu:.1e}")
             res = SDPResult(x, Z, pobj, dobj, it - 1, rel_gap, pinf, dinf)
-            if rel_gap < tol and pinf < tol and dinf < tol:
+            undecided = level is not None and pobj >= level > dobj
+            if rel_gap < tol and pinf < tol and dinf < tol and not undecided:
                 return res
-            if rel_gap < max(10.0 * tol, 1e-6) and pinf < tol and dinf < _DINF_ACCEPT:
+            # the primal residual weighted by the dual iterate, tr(Rd Z) = (c^T x - dobj) -
+            # tr(S Z) - x^T Rp: its share of the objective, however small pinf is relative to F0
+            obj_err = abs(sum(np.sum(R * Zj) for R, Zj in zip(Rd, Z))) / (1.0 + abs(pobj)
+                                                                           + abs(dobj))
+            if (rel_gap < max(10.0 * tol, 1e-6) and pinf < tol and dinf < _DINF_ACCEPT
+                    and obj_err < max(10.0 * tol, 1e-6) and not undecided):
                 acceptable = res
             if rel_gap > 0.7 * last_gap:
                 stall += 1
