@@ -2,114 +2,29 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
+from ..plotting import envelope_indices, figure, joined as _joined, log_grid as _grid, png_bytes
+from ..plotting import write_pngs as save_figures
 from .uncertainty import frequency_response
 
-#: Fixed margins (figure fractions) of the two-panel and the one-panel figures: a layout engine
-#: (``tight_layout``) measures every tick label of every axis and costs more than the drawing.
-_MARGINS_2 = dict(left=0.13, right=0.97, bottom=0.09, top=0.92, hspace=0.08)
-_MARGINS_1 = dict(left=0.11, right=0.97, bottom=0.15, top=0.87)
-#: Log-frequency bins of the drawn curves: about one per pixel column of a 7-inch, 110 dpi axis.
-_N_BINS = 600
+__all__ = ["write_identify_figures", "render_identify_figures", "save_figures",
+           "envelope_indices"]
+
+#: Fixed margins (inches) of the two-panel and the one-panel figures.
+_MARGINS_2 = dict(left=0.91, right=0.21, bottom=0.45, top=0.4, hgap=0.16)
+_MARGINS_1 = dict(left=0.77, right=0.21, bottom=0.52, top=0.45)
 
 
 def _figure(figsize, nrows: int = 1):
-    """A figure outside pyplot (no figure manager, nothing to close), Agg canvas."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, 1, sharex=True)
-    fig.subplots_adjust(**(_MARGINS_2 if nrows == 2 else _MARGINS_1))
-    return fig, axes
-
-
-def _bin_starts(f, n_bins: int) -> np.ndarray:
-    """First index of every non-empty one of ``n_bins`` log-spaced bins of the ascending ``f``."""
-    edges = np.geomspace(f[0], f[-1] * (1 + 1e-12), n_bins + 1)
-    bins = np.clip(np.searchsorted(edges, f, side="right") - 1, 0, n_bins - 1)
-    return np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-
-
-def _envelope(starts, v) -> np.ndarray:
-    """Indices of the extremes of ``v`` in the bins beginning at ``starts`` (and both ends)."""
-    lo = np.minimum.reduceat(np.where(np.isfinite(v), v, np.inf), starts)
-    hi = np.maximum.reduceat(np.where(np.isfinite(v), v, -np.inf), starts)
-    seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, v.size]))
-    keep = (v == lo[seg]) | (v == hi[seg])
-    keep[[0, -1]] = True
-    return np.flatnonzero(keep)
-
-
-def envelope_indices(f, values, n_bins: int = 1200) -> np.ndarray:
-    """Indices of the smallest and largest of ``values`` in each of ``n_bins`` log-spaced
-    frequency bins: the curve drawn through them looks the same at screen resolution as the
-    full one (every peak kept), at a fraction of the points."""
-    f = np.asarray(f, float)
-    if f.size <= 2 * n_bins:
-        return np.arange(f.size)
-    return _envelope(_bin_starts(f, n_bins), np.asarray(values, float))
-
-
-def _joined(f, curves, n_bins: int = _N_BINS):
-    """The rows of ``curves`` (n, nf) over ``f`` as one NaN-separated polyline (one artist
-    instead of n), each row through its bin extremes (:func:`envelope_indices`)."""
-    f = np.asarray(f, float)
-    curves = np.asarray(curves, float)
-    starts = _bin_starts(f, n_bins) if f.size > 2 * n_bins else None
-    xs, ys = [], []
-    for v in curves:
-        i = np.arange(f.size) if starts is None else _envelope(starts, v)
-        xs += [f[i], [np.nan]]
-        ys += [v[i], [np.nan]]
-    return np.concatenate(xs), np.concatenate(ys)
-
-
-def _grid(*axes) -> None:
-    """Major and minor grid of log-frequency axes, plain-number frequency labels. The minor
-    grid is one line collection per axis and no minor Tick is made (each is five artists; on
-    three decades they cost more than the curves), and the labels need no mathtext."""
-    from matplotlib.collections import LineCollection
-    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
-
-    for ax in axes:
-        ax.grid(True, which="major", alpha=0.3)
-        lo, hi = ax.get_xlim()
-        ax.set_xlim(lo, hi)
-        dec = 10.0 ** np.arange(np.floor(np.log10(lo)), np.ceil(np.log10(hi)) + 1)
-        x = (dec[:, None] * np.arange(2, 10)[None, :]).ravel()
-        x = x[(x > lo) & (x < hi)]
-        seg = np.stack([np.stack([x, np.zeros_like(x)], 1), np.stack([x, np.ones_like(x)], 1)], 1)
-        ax.add_collection(LineCollection(seg, colors="#b0b0b0", linewidths=0.6, alpha=0.3,
-                                         transform=ax.get_xaxis_transform(), zorder=0.5),
-                          autolim=False)
-        ax.xaxis.set_minor_locator(NullLocator())
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_major_locator(MaxNLocator(7, steps=[1, 2, 2.5, 5, 10]))
+    return figure(figsize, nrows, sharex=True, **(_MARGINS_2 if nrows == 2 else _MARGINS_1))
 
 
 def write_identify_figures(res: dict, out_dir) -> list[Path]:
     """Write fig08_filter.png, fig09_frf_<axis>.png and coherence_<axis>.png into ``out_dir``."""
     return save_figures(render_identify_figures(res), out_dir)
-
-
-def save_figures(images, out_dir) -> list[Path]:
-    """Write ``(file name, PNG bytes)`` pairs into ``out_dir``, each atomically."""
-    from ..io.atomic import atomic_path
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, png in images:
-        with atomic_path(out_dir / name, force=True) as tmp:
-            Path(tmp).write_bytes(png)
-        paths.append(out_dir / name)
-    return paths
 
 
 def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
@@ -130,7 +45,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     ax2.set_xlabel("frequency [Hz]")
     _grid(ax1, ax2)
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
-    paths.append(("fig08_filter.png", _png(fig)))
+    paths.append(("fig08_filter.png", png_bytes(fig)))
     f = res["freq_hz"]
     opts = res.get("options")
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
@@ -156,7 +71,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
         fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
-        paths.append((f"fig09_frf_{axis}.png", _png(fig)))
+        paths.append((f"fig09_frf_{axis}.png", png_bytes(fig)))
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
         ax.set_ylim(0, 1.05)
@@ -164,11 +79,6 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         ax.set_ylabel("coherence")
         _grid(ax)
         fig.suptitle(f"Coherence of p̈{axis}/f{axis}")
-        paths.append((f"coherence_{axis}.png", _png(fig)))
+        paths.append((f"coherence_{axis}.png", png_bytes(fig)))
     return paths
 
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=110, format="png")
-    return buf.getvalue()

@@ -1,6 +1,6 @@
 """Figures of the design: open-loop Bode with margins (Fig. 10), sensitivity (Fig. 11).
 
-Matplotlib with the Agg backend (no display); each function takes a
+Drawn outside pyplot (:mod:`rrrvib.plotting`); each function takes a
 :class:`~rrrvib.synth.design.DesignResult` and an output path.
 """
 
@@ -10,27 +10,24 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.byproducts import save_figure
+from ..plotting import decimated, figure, log_grid, save_png
 
 __all__ = ["plot_open_loop", "plot_sensitivity"]
 
 
 def _figure(nrows):
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-    height = 2.6 * nrows + 0.6
-    fig = Figure(figsize=(7.0, height))
-    # fixed margins (inches) instead of tight_layout, which measures every label: same look
-    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.55 / height, top=1.0 - 0.35 / height,
-                        hspace=0.12)
-    axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
-    return fig, axes
+    fig, axes = figure((7.0, 2.6 * nrows + 0.6), nrows, sharex=True, left=0.77, right=0.14,
+                       bottom=0.55, top=0.35, hgap=0.3)
+    return fig, np.atleast_1d(axes)
 
 
 def _loop_points(result, f_hz):
     L = result.loop()
     return np.asarray(L(np.exp(2j * np.pi * f_hz * result.dt)), complex)
+
+
+def _frequencies(result, f_min_hz):
+    return np.geomspace(f_min_hz, 0.49 / result.dt, 2000)
 
 
 def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
@@ -39,15 +36,14 @@ def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
     Gain crossovers are marked with their phase margins, the phase crossover with the gain
     margin.
     """
-    f = np.geomspace(f_min_hz, 0.49 / result.dt, 2000)
+    f = _frequencies(result, f_min_hz)
     L = _loop_points(result, f)
     m = result.margins
     fig, (ax_m, ax_p) = _figure(2)
-    ax_m.semilogx(f, 20 * np.log10(np.abs(L)), lw=1.2)
+    ax_m.semilogx(*decimated(f, 20 * np.log10(np.abs(L))), lw=1.2)
     ax_m.axhline(0.0, color="k", lw=0.6)
     ax_m.set_ylabel("|P C F| [dB]")
-    ph = np.degrees(np.unwrap(np.angle(L)))
-    ax_p.semilogx(f, ph, lw=1.2)
+    ax_p.semilogx(*decimated(f, np.degrees(np.unwrap(np.angle(L)))), lw=1.2)
     lines = []
     for fc, pm in zip(m.crossover_freqs_hz, m.phase_margins_deg):
         ax_m.axvline(fc, color="C3", lw=0.6, ls="--")
@@ -63,20 +59,17 @@ def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
     ax_p.set_xlabel("frequency [Hz]")
     ax_m.set_title(f"open loop, |PM| = {abs(m.pm_deg):.1f}° at {m.pm_freq_hz:.1f} Hz, "
                    f"GM = {m.gm_db:.1f} dB")
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", lw=0.3)
-    path = Path(path)
-    save_figure(fig, path, dpi=120)
-    return path
+    log_grid(ax_m, ax_p)
+    return save_png(fig, Path(path), dpi=120)
 
 
 def plot_sensitivity(result, path, f_min_hz: float = 1.0) -> Path:
     """Fig. 11: ``|S| = |1 / (1 + P C F)|`` with the first mode and the peak marked."""
-    f = np.geomspace(f_min_hz, 0.49 / result.dt, 2000)
+    f = _frequencies(result, f_min_hz)
     S = 1.0 / (1.0 + _loop_points(result, f))
     m = result.margins
     fig, (ax,) = _figure(1)
-    ax.semilogx(f, 20 * np.log10(np.abs(S)), lw=1.2)
+    ax.semilogx(*decimated(f, 20 * np.log10(np.abs(S))), lw=1.2)
     ax.axhline(0.0, color="k", lw=0.6)
     ax.plot([m.s_at_freq_hz], [m.s_at_db], "o", color="C3", ms=4)
     ax.annotate(f"{m.s_at_db:.1f} dB at {m.s_at_freq_hz:.1f} Hz", (m.s_at_freq_hz, m.s_at_db),
@@ -86,7 +79,5 @@ def plot_sensitivity(result, path, f_min_hz: float = 1.0) -> Path:
                 textcoords="offset points", fontsize=7, color="C1")
     ax.set_ylabel("|S| [dB]")
     ax.set_xlabel("frequency [Hz]")
-    ax.grid(True, which="both", lw=0.3)
-    path = Path(path)
-    save_figure(fig, path, dpi=120)
-    return path
+    log_grid(ax)
+    return save_png(fig, Path(path), dpi=120)

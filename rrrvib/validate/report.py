@@ -1,7 +1,7 @@
 """Figures of the paper (Figs. 3-16) from one validation run, an offline HTML report and a
 terminal table.
 
-:func:`write_report` draws with matplotlib's Agg backend into ``out_dir/report/`` and writes
+:func:`write_report` draws outside pyplot (:mod:`rrrvib.plotting`) into ``out_dir/report/`` and writes
 ``index.html`` with relative image links and inline CSS, so the directory can be copied and
 opened without a network. :func:`format_table` renders the summary for the terminal.
 """
@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.byproducts import save_figure, write_text
+from ..io.byproducts import write_text
+from ..plotting import decimated, figure, joined, log_grid, save_png
 
 __all__ = ["write_report", "format_table", "FIGURES"]
 
@@ -52,26 +53,40 @@ def _mark_enable(ax, t_on, label=True):
     ax.axvline(t_on, color="k", ls=":", lw=1.0, label="compensator on" if label else None)
 
 
-def _fig_task(plt, A, out, summary):
+#: Fixed margins and gaps (inches) of the report's figures, room for the tick labels, the axis
+#: labels and a title over the axes (see :func:`rrrvib.plotting.figure`).
+_MARGINS = dict(left=0.9, right=0.2, bottom=0.5, top=0.35, wgap=1.0, hgap=0.15)
+
+
+def _figure(figsize, nrows=1, ncols=1, sharex=False):
+    return figure(figsize, nrows, ncols, sharex=sharex, **_MARGINS)
+
+
+def _in_time(t, y):
+    """A time series through its extremes per pixel column (linear bins)."""
+    return decimated(t, y, log=False)
+
+
+def _fig_task(A, summary):
     task = A["task"]
     t = task["t_s"]
     figs = {}
     # Fig. 3
-    fig, axs = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
+    fig, axs = _figure((7, 6), 3, sharex=True)
     for j in range(3):
-        axs[j].plot(t, task["q_ref_rad"][:, j])
+        axs[j].plot(*_in_time(t, task["q_ref_rad"][:, j]))
         axs[j].set_ylabel(f"q{j + 1},r [rad]")
     axs[-1].set_xlabel("t [s]")
     figs["fig03_reference_joints"] = fig
     # Fig. 4
     off = task["off"]
-    fig, axs = plt.subplots(3, 2, sharex=True, figsize=(9, 6))
+    fig, axs = _figure((9, 6), 3, 2, sharex=True)
     for j in range(3):
-        axs[j, 0].plot(t, off["qd_hat_rad_s"][:, j], lw=0.8, label="observer")
-        axs[j, 0].plot(t, task["qd_ref_rad_s"][:, j], "--", lw=0.8, label="reference")
+        axs[j, 0].plot(*_in_time(t, off["qd_hat_rad_s"][:, j]), lw=0.8, label="observer")
+        axs[j, 0].plot(*_in_time(t, task["qd_ref_rad_s"][:, j]), "--", lw=0.8, label="reference")
         axs[j, 0].set_ylabel(f"qd{j + 1} [rad/s]")
-        axs[j, 1].plot(t, off["qdd_hat_rad_s2"][:, j], lw=0.8)
-        axs[j, 1].plot(t, task["qdd_ref_rad_s2"][:, j], "--", lw=0.8)
+        axs[j, 1].plot(*_in_time(t, off["qdd_hat_rad_s2"][:, j]), lw=0.8)
+        axs[j, 1].plot(*_in_time(t, task["qdd_ref_rad_s2"][:, j]), "--", lw=0.8)
         axs[j, 1].set_ylabel(f"qdd{j + 1} [rad/s²]")
     axs[0, 0].legend(fontsize=7)
     axs[-1, 0].set_xlabel("t [s]")
@@ -80,7 +95,7 @@ def _fig_task(plt, A, out, summary):
     # Fig. 5
     ps = task["psd"]
     f = ps["freq_hz"]
-    fig, axs = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    fig, axs = _figure((7, 5), 2, sharex=True)
     axs[0].semilogy(f, ps["qd3_off"])
     axs[0].set_ylabel("PSD qd3 [(rad/s)²/Hz]")
     axs[1].semilogy(f, ps["qdd3_off"])
@@ -89,16 +104,17 @@ def _fig_task(plt, A, out, summary):
     axs[1].set_xlim(0, 100)
     figs["fig05_psd_joint3"] = fig
     # Fig. 6
-    fig, axs = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    fig, axs = _figure((7, 5), 2, sharex=True)
     for k, (j, name) in enumerate(((1, "y3"), (2, "z3"))):
-        axs[k].plot(t, off["accel_3_m_s2"][:, j], lw=0.8, label="accelerometer")
-        axs[k].plot(t, task["accel_ref_3_m_s2"][:, j], "--", lw=1.0, label="reference, eq. (9)")
+        axs[k].plot(*_in_time(t, off["accel_3_m_s2"][:, j]), lw=0.8, label="accelerometer")
+        axs[k].plot(*_in_time(t, task["accel_ref_3_m_s2"][:, j]), "--", lw=1.0,
+                    label="reference, eq. (9)")
         axs[k].set_ylabel(f"{name} [m/s²]")
     axs[0].legend(fontsize=7)
     axs[1].set_xlabel("t [s]")
     figs["fig06_tip_accel"] = fig
     # Fig. 7
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = _figure((7, 4))
     ax.plot(f, _db_pow(ps["accel_y3_off"]))
     ax.set_xlim(0, 100)
     ax.set_xlabel("f [Hz]")
@@ -108,11 +124,13 @@ def _fig_task(plt, A, out, summary):
     for key, stem, red in (("task", "fig12_compensated", summary.get("psd_peak_reduction_db")),
                            ("task_kd3", "fig12b_kd3", summary.get("psd_peak_reduction_db_kd3"))):
         tk = A[key]
-        fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-        axs[0].plot(tk["t_s"], tk["off"]["accel_3_m_s2"][:, 1], lw=0.6, alpha=0.6,
+        fig, axs = _figure((11, 4), 1, 2)
+        axs[0].plot(*_in_time(tk["t_s"], tk["off"]["accel_3_m_s2"][:, 1]), lw=0.6, alpha=0.6,
                     label="compensator off")
-        axs[0].plot(tk["t_s"], tk["on"]["accel_3_m_s2"][:, 1], lw=0.8, label="compensator on")
-        axs[0].plot(tk["t_s"], tk["accel_ref_3_m_s2"][:, 1], "k--", lw=0.8, label="reference")
+        axs[0].plot(*_in_time(tk["t_s"], tk["on"]["accel_3_m_s2"][:, 1]), lw=0.8,
+                    label="compensator on")
+        axs[0].plot(*_in_time(tk["t_s"], tk["accel_ref_3_m_s2"][:, 1]), "k--", lw=0.8,
+                    label="reference")
         axs[0].set_xlabel("t [s]")
         axs[0].set_ylabel("y3 [m/s²]")
         axs[0].legend(fontsize=7)
@@ -129,60 +147,61 @@ def _fig_task(plt, A, out, summary):
     return figs
 
 
-def _fig_freq(plt, A, summary):
+def _fig_freq(A, summary):
     figs = {}
     freq = A.get("freq", {})
     axis = "y" if "y" in freq else (next(iter(freq)) if freq else None)
     filt = A.get("filter", {})
     if filt:
         fa = filt.get(axis) or next(iter(filt.values()))
-        fig, axs = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
-        axs[0].semilogx(fa["freq_hz"], _db(fa["F"]))
+        fig, axs = _figure((7, 5), 2, sharex=True)
+        axs[0].semilogx(*decimated(fa["freq_hz"], _db(fa["F"])))
         axs[0].set_ylabel("|F| [dB]")
-        axs[1].semilogx(fa["freq_hz"], np.degrees(np.angle(fa["F"])))
+        axs[1].semilogx(*decimated(fa["freq_hz"], np.degrees(np.angle(fa["F"]))))
         axs[1].set_ylabel("phase [deg]")
         axs[1].set_xlabel("f [Hz]")
+        log_grid(*axs)
         figs["fig08_filter"] = fig
     if axis is None:
         return figs
     fr = freq[axis]
     nom, meas, kd3 = fr.get("nominal"), fr.get("measured"), fr.get("kd3")
     # Fig. 9
-    fig, axs = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    fig, axs = _figure((7, 6), 2, sharex=True)
     if meas is not None:
-        for i in range(meas["P"].shape[0]):
-            axs[0].semilogx(meas["freq_hz"][1:], _db(meas["P"][i][1:]), color="0.6", lw=0.6)
-            axs[1].semilogx(meas["freq_hz"][1:], np.degrees(np.angle(meas["P"][i][1:])),
-                            color="0.6", lw=0.6)
+        fm, P = meas["freq_hz"][1:], meas["P"][:, 1:]
+        axs[0].semilogx(*joined(fm, _db(P)), color="0.6", lw=0.6)
+        axs[1].semilogx(*joined(fm, np.degrees(np.angle(P))), color="0.6", lw=0.6)
     if nom is not None:
-        axs[0].semilogx(nom["freq_hz"][1:], _db(nom["G_nom"][1:]), "C3", label="nominal model")
-        axs[1].semilogx(nom["freq_hz"][1:], np.degrees(np.angle(nom["G_nom"][1:])), "C3")
+        fn, G = nom["freq_hz"][1:], nom["G_nom"][1:]
+        axs[0].semilogx(*decimated(fn, _db(G)), "C3", label="nominal model")
+        axs[1].semilogx(*decimated(fn, np.degrees(np.angle(G))), "C3")
         axs[0].legend(fontsize=7)
     axs[0].set_ylabel(f"|3p''_{axis}/3f_{axis}| [dB]")
     axs[1].set_ylabel("phase [deg]")
     axs[1].set_xlabel("f [Hz]")
     axs[1].set_xlim(1, None)
+    log_grid(*axs)
     figs["fig09_frf"] = fig
     # Fig. 10 and 11
     for stem, key, ylab in (("fig10_open_loop", "L", "|L| [dB]"),
                             ("fig11_sensitivity", "S", "|S| [dB]")):
-        fig, ax = plt.subplots(figsize=(7, 4.5) if key == "S" else (7, 6))
         if key == "L":
-            fig.clf()
-            axs = fig.subplots(2, 1, sharex=True)
+            fig, axs = _figure((7, 6), 2, sharex=True)
         else:
+            fig, ax = _figure((7, 4.5))
             axs = [ax]
 
         def curve(fq, L, **kw):
+            L = np.atleast_2d(L)[:, 1:]
+            draw = joined if L.shape[0] > 1 else (lambda x, v: decimated(x, v[0]))
             y = _db(L) if key == "L" else -_db(1.0 + L)
-            axs[0].semilogx(fq[1:], y[1:], **kw)
+            axs[0].semilogx(*draw(fq[1:], y), **kw)
             if key == "L":
-                axs[1].semilogx(fq[1:], np.degrees(np.angle(L[1:])), **kw)
+                axs[1].semilogx(*draw(fq[1:], np.degrees(np.angle(L))), **kw)
 
         if meas is not None:
-            for i in range(meas["L"].shape[0]):
-                curve(meas["freq_hz"], meas["L"][i], color="0.65", lw=0.6,
-                      label="measured configs" if i == 0 else None)
+            curve(meas["freq_hz"], meas["L"], color="0.65", lw=0.6, label="measured configs")
         if kd3 is not None:
             curve(kd3["freq_hz"], kd3["L"], color="C2", lw=0.9, label="raised k_d3")
         if nom is not None:
@@ -203,36 +222,38 @@ def _fig_freq(plt, A, summary):
         axs[-1].set_xlabel("f [Hz]")
         axs[-1].set_xlim(1, None)
         axs[0].legend(fontsize=7)
+        log_grid(*axs)
         figs[stem] = fig
     return figs
 
 
-def _fig_letters(plt, A, summary):
+def _fig_letters(A, summary):
     L = A["letters"]
     t = L["t_s"]
     t_on = float(L["enable_s"])
     on = L["on"]
     figs = {}
     # Fig. 13
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axs = _figure((11, 4), 1, 2)
     axs[0].plot(L["p_ref_0_m"][:, 0], L["p_ref_0_m"][:, 2])
     axs[0].set_aspect("equal")
     axs[0].set_xlabel("x0 [m]")
     axs[0].set_ylabel("z0 [m]")
     axs[0].set_title(f"y0 = {L['p_ref_0_m'][0, 1]:.3f} m", fontsize=9)
     for j in range(3):
-        axs[1].plot(t, L["q_ref_rad"][:, j], label=f"q{j + 1},r")
+        axs[1].plot(*_in_time(t, L["q_ref_rad"][:, j]), label=f"q{j + 1},r")
     axs[1].set_xlabel("t [s]")
     axs[1].set_ylabel("[rad]")
     axs[1].legend(fontsize=7)
     figs["fig13_letters_reference"] = fig
     # Fig. 14
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    axs[0].plot(t, on["qdd_hat_rad_s2"][:, 2], lw=0.6, label="observer")
-    axs[0].plot(t, L["qdd_ref_rad_s2"][:, 2], "k--", lw=0.8, label="reference")
+    fig, axs = _figure((11, 4), 1, 2)
+    axs[0].plot(*_in_time(t, on["qdd_hat_rad_s2"][:, 2]), lw=0.6, label="observer")
+    axs[0].plot(*_in_time(t, L["qdd_ref_rad_s2"][:, 2]), "k--", lw=0.8, label="reference")
     axs[0].set_ylabel("qdd3 [rad/s²]")
-    axs[1].plot(t, on["accel_3_m_s2"][:, 1], lw=0.6, label="accelerometer")
-    axs[1].plot(t, L["accel_ref_3_m_s2"][:, 1], "k--", lw=0.8, label="reference, eq. (9)")
+    axs[1].plot(*_in_time(t, on["accel_3_m_s2"][:, 1]), lw=0.6, label="accelerometer")
+    axs[1].plot(*_in_time(t, L["accel_ref_3_m_s2"][:, 1]), "k--", lw=0.8,
+                label="reference, eq. (9)")
     axs[1].set_ylabel("y3 [m/s²]")
     for ax in axs:
         _mark_enable(ax, t_on)
@@ -240,7 +261,7 @@ def _fig_letters(plt, A, summary):
         ax.legend(fontsize=7)
     figs["fig14_letters_accel"] = fig
     # Fig. 15
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = _figure((8, 4))
     before = t < t_on
     p = on["p_tip_0_m"]
     ax.plot(L["p_ref_0_m"][:, 0], L["p_ref_0_m"][:, 2], color="0.75", lw=2.0, label="reference")
@@ -252,11 +273,12 @@ def _fig_letters(plt, A, summary):
     ax.legend(fontsize=7)
     figs["fig15_letters_executed"] = fig
     # Fig. 16
-    fig, axs = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+    fig, axs = _figure((8, 5), 2, sharex=True)
     for k, (j, name) in enumerate(((0, "x0"), (2, "z0"))):
-        axs[k].plot(t, 1e3 * L["off"]["err_0_m"][:, j], color="0.7", lw=0.6,
+        axs[k].plot(*_in_time(t, 1e3 * L["off"]["err_0_m"][:, j]), color="0.7", lw=0.6,
                     label="compensator never on")
-        axs[k].plot(t, 1e3 * on["err_0_m"][:, j], lw=0.7, label="compensator switched on")
+        axs[k].plot(*_in_time(t, 1e3 * on["err_0_m"][:, j]), lw=0.7,
+                    label="compensator switched on")
         _mark_enable(axs[k], t_on, label=False)
         axs[k].set_ylabel(f"e_{name} [mm]")
     axs[0].legend(fontsize=7)
@@ -371,29 +393,18 @@ def write_report(result: dict, out_dir, provenance: dict) -> Path:
     Path
         ``out_dir/report/index.html``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
     summary, A = result["summary"], result["arrays"]
     rep = Path(out_dir) / "report"
     rep.mkdir(parents=True, exist_ok=True)
     figs = {}
-    figs.update(_fig_task(plt, A, rep, summary))
-    figs.update(_fig_freq(plt, A, summary))
-    figs.update(_fig_letters(plt, A, summary))
+    figs.update(_fig_task(A, summary))
+    figs.update(_fig_freq(A, summary))
+    figs.update(_fig_letters(A, summary))
     written = []
     for stem in FIGURES:
-        fig = figs.get(stem)
-        if fig is None:
-            continue
-        fig.tight_layout()
-        try:
-            save_figure(fig, rep / f"{stem}.png", dpi=90)
-        finally:
-            plt.close(fig)
-        written.append(stem)
+        if stem in figs:
+            save_png(figs[stem], rep / f"{stem}.png", dpi=90)
+            written.append(stem)
     verdict = (f"<p class='{'pass' if summary.get('passed') else 'fail'}'>"
                f"{html.escape(verdict_line(summary))}</p>")
     prov = dict(provenance or {})
