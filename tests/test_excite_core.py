@@ -77,6 +77,9 @@ def test_progress_and_options():
     ({"force_rms_n": {"y": 2.0}}, "no level for axis z"),
     ({"force_rms_n": {"y": 2.0, "z": -1.0}}, r"force_rms_n\.z must be > 0"),
     ({"force_rms_n": {"y": 2.0, "z": 1.0, "w": 1.0}}, "unknown axis w"),
+    ({"force_rms_n": True}, "force_rms_n must be > 0"),
+    ({"force_rms_n": float("inf")}, "force_rms_n must be > 0"),
+    ({"force_rms_n": "2"}, "force_rms_n must be > 0"),
 ])
 def test_bad_excite_options(excite, match):
     with pytest.raises(TwinConfigError, match=match):

@@ -169,3 +169,55 @@ def test_background_read_returns_the_artifact_or_raises_the_read_error(tmp_path)
         art.get("excite/encoder_rad")
     with pytest.raises(DataFormatError, match="is a 'excite' artifact, expected 'identify'"):
         start_reading("synth", out).result()
+
+
+def test_input_changed_while_the_stage_ran_is_refused_and_nothing_written(tmp_path):
+    src = tmp_path / "in.h5"
+    write_small(src, n=64)
+    art = read_artifact(src, "excite")
+    out = tmp_path / "out.h5"
+    write_small(src, n=64, seed=5)  # replaced after the read
+    with pytest.raises(ProvenanceError, match="changed or was removed while the stage ran"):
+        write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+                       seed=0, inputs={"excite": art})
+    assert not out.exists() and not list(tmp_path.glob(".out.h5.*"))
+    src.unlink()
+    with pytest.raises(ProvenanceError, match="changed or was removed"):
+        write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+                       seed=0, inputs={"excite": art})
+    # unchanged input: recorded with the hash of the bytes that were read
+    write_small(src, n=64)
+    art = read_artifact(src, "excite")
+    write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+                   seed=0, inputs={"excite": art})
+    rec = json.loads(read_artifact(out, "excite").attrs["inputs_sha256"])
+    assert rec["excite"]["sha256"] == file_sha256(src)
+
+
+def test_in_place_rewrite_with_restored_mtime_is_hashed_again(tmp_path):
+    import hashlib
+
+    from rrrvib.io.provenance import prefetch_sha256
+
+    p = tmp_path / "blob.bin"
+    data = bytearray(np.random.default_rng(2).bytes(1 << 20))
+    p.write_bytes(bytes(data))
+    st = os.stat(p)
+    prefetch_sha256(p)
+    assert file_sha256(p) == hashlib.sha256(bytes(data)).hexdigest()
+    with open(p, "r+b") as fh:  # same size, then the old mtime put back (as cp -p would)
+        fh.write(b"0123456789")
+    os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
+    data[:10] = b"0123456789"
+    assert file_sha256(p) == hashlib.sha256(bytes(data)).hexdigest()
+
+
+def test_not_loaded_dataset_is_a_data_format_error(tmp_path):
+    from rrrvib.io.artifact import NotLoadedError
+
+    out = tmp_path / "e.h5"
+    write_small(out, n=4096)
+    art = read_artifact(out, "excite", only=("excite/force_3_n",))
+    with pytest.raises(DataFormatError, match="not loaded") as info:
+        art.get("excite/encoder_rad")
+    assert isinstance(info.value, NotLoadedError)

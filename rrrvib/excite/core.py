@@ -9,6 +9,8 @@ accelerometer output and the injected force are what identification needs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.signal import butter, sosfilt
 
@@ -86,10 +88,8 @@ def _force_levels(value, axes: list[str]) -> dict[str, float]:
     else:
         levels = {a: value for a in axes}
     for axis, level in levels.items():
-        try:
-            ok = float(level) > 0
-        except (TypeError, ValueError):
-            ok = False
+        ok = (isinstance(level, (int, float)) and not isinstance(level, bool)
+              and math.isfinite(level) and level > 0)
         if not ok:
             where = f"force_rms_n.{axis}" if isinstance(value, dict) else "force_rms_n"
             raise TwinConfigError(f"[excite] {where} must be > 0, got {level}")

@@ -89,7 +89,7 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
 
         figures = _Background(render_identify_figures, res)
     path = write_artifact(output, STAGE, result_tree(res, data["q_config_rad"]),
-                          config_text=config_text, seed=cfg["seed"], inputs={"excite": art.path},
+                          config_text=config_text, seed=cfg["seed"], inputs={"excite": art},
                           force=force)
     if plots:
         with by_product(fig_dir):  # the identification itself is written and complete

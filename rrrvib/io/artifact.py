@@ -16,12 +16,16 @@ import numpy as np
 
 from ..errors import DataFormatError, OutputError
 from .atomic import atomic_path
-from .provenance import (FORMAT_VERSION, check_upstream, prefetch_sha256, prefetch_upstream,
-                         provenance_attrs)
+from .provenance import (FORMAT_VERSION, check_unchanged, check_upstream, file_snapshot,
+                         prefetch_sha256, prefetch_upstream, provenance_attrs)
 from .schema import SCHEMAS, Field, Unloaded
 
 _COMPRESS_MIN_BYTES = 1 << 20
 _ALWAYS_LOAD_BYTES = 1 << 16  # datasets below this size are loaded even by a partial read
+
+
+class NotLoadedError(DataFormatError, LookupError):
+    """A dataset a partial read left on disk was asked for."""
 
 
 @dataclass
@@ -31,6 +35,8 @@ class Artifact:
     path: Path
     attrs: dict
     data: dict = field(repr=False)
+    #: the file's identity when it was read (:func:`~rrrvib.io.provenance.file_snapshot`)
+    snapshot: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def stage(self) -> str:
@@ -48,7 +54,8 @@ class Artifact:
                 return node["@attrs"][part[1:]]
             node = node[part]
         if isinstance(node, Unloaded):
-            raise LookupError(f"{self.path}: dataset '{key}' was not loaded (read_artifact only=)")
+            raise NotLoadedError(f"{self.path}: dataset '{key}' was not loaded "
+                                 "(read_artifact only=)")
         return node
 
 
@@ -101,7 +108,10 @@ def write_artifact(path, stage: str, data: dict, *, config_text: str, seed: int,
                    inputs: dict | None = None, force: bool = False) -> Path:
     """Validate ``data`` against the stage schema and write it atomically to ``path``."""
     validate_tree(data, stage, source=f"{path} (being written)")
-    attrs = provenance_attrs(stage, config_text, seed, {k: Path(v) for k, v in (inputs or {}).items()})
+    inputs = inputs or {}
+    paths = {k: Path(v.path if isinstance(v, Artifact) else v) for k, v in inputs.items()}
+    snapshots = {k: v.snapshot for k, v in inputs.items() if isinstance(v, Artifact)}
+    attrs = provenance_attrs(stage, config_text, seed, paths, snapshots)
     with atomic_path(path, force) as tmp:
         try:
             with h5py.File(tmp, "w", libver="latest") as fh:  # metadata checksums
@@ -109,7 +119,11 @@ def write_artifact(path, stage: str, data: dict, *, config_text: str, seed: int,
                     fh.attrs[name] = val
                 _write_tree(fh, data)
         except OSError as exc:  # disk full, quota, I/O error: the old output stays
+            for name, p in paths.items():  # an input removed under a file-to-file copy
+                check_unchanged(name, p, snapshots.get(name))
             raise OutputError(f"{path}: cannot write: {str(exc).splitlines()[0]}") from None
+        for name, p in paths.items():  # copied datasets come from the same input as the rest
+            check_unchanged(name, p, snapshots.get(name))
     return Path(path)
 
 
@@ -164,6 +178,7 @@ def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None)
         raise DataFormatError(f"{path}: file not found")
     if path.is_dir():
         raise DataFormatError(f"{path}: is a directory, expected an HDF5 file")
+    snapshot = file_snapshot(path)
     try:
         if not h5py.is_hdf5(path):
             raise DataFormatError(f"{path}: not an HDF5 file")
@@ -185,7 +200,7 @@ def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None)
     validate_tree(data, stage, source=str(path))
     if check_provenance:
         check_upstream(path, attrs)
-    return Artifact(path, attrs, data)
+    return Artifact(path, attrs, data, snapshot=snapshot)
 
 
 def _check_root(path, attrs: dict, stage: str) -> None:

@@ -29,19 +29,36 @@ _PENDING_LOCK = threading.Lock()
 
 
 def _file_key(path: str | Path) -> tuple | None:
+    """Identity of a file's current content as far as ``stat`` tells: device, inode, size,
+    modification and change times (a rewrite in place that restores the mtime still changes
+    the ctime)."""
     try:
         st = os.stat(path)
     except OSError:
         return None
-    return (os.path.realpath(path), st.st_ino, st.st_size, st.st_mtime_ns)
+    return (os.path.realpath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns,
+            st.st_ctime_ns)
+
+
+def file_snapshot(path: str | Path) -> tuple | None:
+    """What :func:`check_unchanged` compares: the file's identity when a stage reads it."""
+    return _file_key(path)
+
+
+def check_unchanged(name: str, path: str | Path, snapshot: tuple | None) -> None:
+    """Refuse to record ``path`` as input ``name`` if it changed since ``snapshot`` was taken
+    (replaced, rewritten or removed while the stage ran)."""
+    if snapshot is not None and _file_key(path) != snapshot:
+        raise ProvenanceError(f"{path}: input {name} changed or was removed while the stage "
+                              "ran; re-run the stage")
 
 
 def prefetch_sha256(path: str | Path) -> None:
     """Start hashing ``path`` in a background thread; :func:`file_sha256` collects the result.
 
     Reading and hashing release the GIL, so the hash of a large input costs no wall time while
-    the stage loads and processes it. A file changed since (other inode, size or mtime) is
-    hashed again.
+    the stage loads and processes it. A file changed since (other inode, size, mtime or ctime)
+    is hashed again.
     """
     key = _file_key(path)
     if key is None:
@@ -76,11 +93,25 @@ def file_sha256(path: str | Path) -> str:
     return _sha256_now(path)
 
 
-def provenance_attrs(stage: str, config_text: str, seed: int, inputs: dict[str, Path]) -> dict:
-    """Root attributes for a new artifact of ``stage`` made from ``inputs`` (name -> path)."""
-    record = {
-        name: {"path": os.path.abspath(p), "sha256": file_sha256(p)} for name, p in inputs.items()
-    }
+def provenance_attrs(stage: str, config_text: str, seed: int, inputs: dict[str, Path],
+                     snapshots: dict[str, tuple] | None = None) -> dict:
+    """Root attributes for a new artifact of ``stage`` made from ``inputs`` (name -> path).
+
+    ``snapshots`` (name -> :func:`file_snapshot` taken when the input was read): an input that
+    changed since is refused (:class:`ProvenanceError`), so the recorded hash is that of the
+    data the stage used.
+    """
+    snapshots = snapshots or {}
+    record = {}
+    for name, p in inputs.items():
+        check_unchanged(name, p, snapshots.get(name))
+        try:
+            digest = file_sha256(p)
+        except OSError as exc:
+            raise ProvenanceError(f"{p}: input {name} cannot be read to record its hash: "
+                                  f"{exc.strerror or exc}") from None
+        check_unchanged(name, p, snapshots.get(name))
+        record[name] = {"path": os.path.abspath(p), "sha256": digest}
     return {
         "format_version": FORMAT_VERSION,
         "stage": stage,

@@ -491,7 +491,8 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
                 if stage == "margin" and not val > 0.0:
                     out, st = None, f"[[X, I], [I, Y]] singular (mu {val:.3g})"
         except SDPFailure as exc:
-            if engine == "ipm":
+            # the controller LMI at fixed X, Y has a joint retry: let it decide
+            if engine == "ipm" and stage != "controller":
                 raise SynthesisError("solver", f"interior-point {stage} step: {exc}") from None
             steps.append({"step": stage, "gamma": g, "status": f"ipm failed: {exc}",
                           "engine": "ipm"})

@@ -160,7 +160,7 @@ def run_synth(art: Artifact, cfg: dict, config_text: str, output, *, force: bool
         prepare_dir(fig_dir, "figures")
     designs = design_axes(art, cfg)
     path = write_artifact(output, STAGE, result_tree(art, designs), config_text=config_text,
-                          seed=cfg["seed"], inputs={"identify": art.path}, force=force)
+                          seed=cfg["seed"], inputs={"identify": art}, force=force)
     # the verified design is written and complete; exports and figures are by-products
     if exports:
         with by_product(f"{out.stem}_*.mat / _sos.json"):

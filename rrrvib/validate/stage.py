@@ -67,7 +67,7 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     summary = result["summary"]
     tree = {"summary_json": json.dumps(summary, sort_keys=True), "arrays": result["arrays"]}
     write_artifact(out, STAGE, tree, config_text=config_text, seed=cfg["seed"],
-                   inputs={"synth": art.path}, force=force)
+                   inputs={"synth": art}, force=force)
     recorded = root_attrs(out)
     synth_sha = recorded_inputs(recorded)["synth"]["sha256"]
     provenance = {"inputs": {"synth": f"{art.path} sha256 {synth_sha}"},
