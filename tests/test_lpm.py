@@ -130,3 +130,26 @@ def test_interior_fits_match_direct_least_squares_for_every_output():
             assert abs(H[i, j] - h_ref) <= 1e-10 * abs(h_ref)
             assert abs(s2[i, j] - s2_ref) <= 1e-8 * s2_ref
             assert abs(v[i, j] - v_ref) <= 1e-10 * v_ref
+
+
+@pytest.mark.parametrize("noise, transient", [(1e-5, 1e3), (1e-7, 1e3)])
+def test_residual_of_a_transient_far_above_the_noise_matches_direct_least_squares(noise,
+                                                                                 transient):
+    """A smooth transient 1e8-1e10 times the noise: the window-sum differences cancel, the
+    residual (and so the noise variance) must still match a direct lstsq of each window."""
+    from rrrvib.signal import local_models as lm
+
+    rng = np.random.default_rng(11)
+    nf, R, order = 3000, 7, 2
+    k = np.arange(nf)
+    U = rng.normal(size=nf) + 1j * rng.normal(size=nf)
+    h = 1.0 / (1.0 + 1j * k / 500.0)
+    T = transient * (1.0 + 0.3 * np.cos(2 * np.pi * k / 400.0) + 0.2j * np.sin(2 * np.pi * k / 700.0))
+    V = noise * (rng.normal(size=nf) + 1j * rng.normal(size=nf))
+    Y = (h * U + T + V)[:, None]
+    lo, hi = R, nf - R - 1
+    H, s2, _ = lm._interior_fits_lpm(lo, hi, R, order, U, Y)
+    for i in (0, 1234, hi - lo):
+        h_ref, s2_ref, _ = lm._edge_fit(lo + i, lo + i, R, order, U, Y[:, 0], False)
+        assert abs(H[i, 0] - h_ref) <= 1e-8 * abs(h_ref)
+        assert abs(s2[i, 0] - s2_ref) <= 1e-6 * s2_ref, (s2[i, 0], s2_ref)

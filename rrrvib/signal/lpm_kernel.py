@@ -10,7 +10,9 @@ The projector is not applied to the data: with ``X_a = diag(r^a) U`` the normal 
 ``X_a^H P X_c = sum_j r_j^(a+c) |U_j|^2 - (Q^T X_a)^H (Q^T X_c)`` and
 ``X_a^H P Y = sum_j r_j^a conj(U_j) Y_j - (Q^T X_a)^H (Q^T Y)``, and the projected output
 energy is ``||Y||^2 - ||Q^T Y||^2``: weighted window sums of per-line data, each a short
-correlation along the lines (vectorised), then a small solve per line.
+correlation along the lines (vectorised), then a small solve per line. Where the residual is
+below ~1e-9 of the window's output energy (a transient or model response far above the noise),
+those differences have cancelled and the line's residual is computed from the data directly.
 """
 
 from __future__ import annotations
@@ -115,7 +117,7 @@ def lpm_lines(U, Y, lo, hi, R, order, Q):
         S = np.zeros((n_sum, i1 - i0))
         for q in range(n_sum):
             _correlate(S[q], seq[srow[q], i0:i1 + L - 1], Wq[q])
-        _solve(S, i0, n, nq, p, H, rss, inv00)
+        _solve(S, i0, n, nq, p, H, rss, inv00, U, Y, lo, R, W, Q)
     return H, rss, inv00
 
 
@@ -129,8 +131,37 @@ def _correlate(out, data, w):
             out[i] += wj * d[i]
 
 
+#: below this fraction of the window's output energy the residual from sums is recomputed
+#: directly (double precision leaves ~1e-16 of the energy; 1e-9 keeps ~7 digits of the residual)
+_CANCEL = 1e-9
+
+
 @njit(cache=True)
-def _solve(S, i0, n, nq, p, H, rss, inv00):
+def _direct_rss(U, Y, k0, c, x, scale, W, Q):
+    """``||(I - Q Q^T) (Y - sum_a theta_a r^a U)||^2`` over the window starting at line ``k0``
+    for output ``c``, with ``theta_a = scale[a] x[a, c]``."""
+    L, nq = Q.shape
+    n = x.shape[0]
+    e = np.empty(L, np.complex128)
+    for j in range(L):
+        m = 0j
+        for a in range(n):
+            m += scale[a] * x[a, c] * W[j, a]
+        e[j] = Y[k0 + j, c] - m * U[k0 + j]
+    for m in range(nq):
+        s = 0j
+        for j in range(L):
+            s += Q[j, m] * e[j]
+        for j in range(L):
+            e[j] -= Q[j, m] * s
+    out = 0.0
+    for j in range(L):
+        out += e[j].real * e[j].real + e[j].imag * e[j].imag
+    return out
+
+
+@njit(cache=True)
+def _solve(S, i0, n, nq, p, H, rss, inv00, U, Y, lo, R, W, Q):
     """The local fits of lines ``i0 + i`` from their window sums ``S[:, i]``."""
     o = 2 * n - 1
     iar = o
@@ -206,7 +237,13 @@ def _solve(S, i0, n, nq, p, H, rss, inv00):
             fit = 0.0
             for a in range(n):  # theta^H b = x^H b_s (the scales cancel)
                 fit += (np.conj(x[a, c]) * b[a, c]).real
-            yy = S[iyy + c, i]
+            yy_raw = S[iyy + c, i]
+            yy = yy_raw
             for m in range(nq):
                 yy -= S[iqr + m * p + c, i] ** 2 + S[iqi + m * p + c, i] ** 2
-            rss[i0 + i, c] = max(yy - fit, 0.0)
+            r_ss = yy - fit
+            if r_ss <= _CANCEL * yy_raw:
+                # the differences of window sums lost the residual (a transient or a model
+                # far above the noise): the residual of this line directly
+                r_ss = _direct_rss(U, Y, lo + i0 + i - R, c, x, scale, W, Q)
+            rss[i0 + i, c] = max(r_ss, 0.0)
