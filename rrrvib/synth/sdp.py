@@ -197,11 +197,6 @@ def _add(M, ri, rs, ci, cs, V):
             M[np.ix_(rt, ct)] += V[nrh:, nch:]
 
 
-def _rc(A, rows, cols):
-    """``A[rows][:, cols]`` (a row gather, then a column gather of the small result)."""
-    return A[rows][:, cols]
-
-
 def pair_matrices(P, Q, r, c, s, r2=None, c2=None):
     """The matrices ``F_i = s_i (p q^T + q p^T [+ p2 q2^T + q2 p2^T])`` of pair terms, (mp, k, k)."""
     Pr, Qc = P[:, r].T, Q[:, c].T                       # (mp, k)
