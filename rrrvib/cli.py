@@ -30,6 +30,9 @@ _FILE_SUFFIXES = (".h5", ".hdf5", ".toml", ".csv", ".mat", ".npy", ".npz", ".jso
 
 
 def _fail(stage: str, message: str) -> None:
+    from .io.byproducts import remove_created_dirs
+
+    remove_created_dirs()  # a failed command leaves no empty figures/ or report/ behind
     click.echo(f"rrrvib {stage}: error: {message}", err=True)
     sys.exit(1)
 
@@ -66,9 +69,10 @@ def _interrupt_guard():
     interrupt that Python swallows (raised inside a weakref callback or ``__del__``, which only
     prints "Exception ignored") still aborts the write; such a swallowed interrupt is not
     printed and is re-raised when the stage returns."""
-    from .io import atomic
+    from .io import atomic, byproducts
 
     atomic.reset_interrupt()
+    byproducts.created_dirs.clear()
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -63,9 +63,12 @@ def chain(tmp_path_factory):
 
 
 def tree_hashes(root):
-    """sha256 of every file under ``root`` (hidden and temporary files included)."""
+    """sha256 of every file under ``root`` (hidden and temporary files included), and every
+    directory (a failed command must not leave an empty figures/ or report/ behind)."""
     out = {}
-    for dirpath, _, files in os.walk(root):
+    for dirpath, dirs, files in os.walk(root):
+        for name in dirs:
+            out[os.path.relpath(os.path.join(dirpath, name), root) + "/"] = "dir"
         for name in files:
             p = os.path.join(dirpath, name)
             with open(p, "rb") as fh:

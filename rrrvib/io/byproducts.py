@@ -16,18 +16,34 @@ from pathlib import Path
 from ..errors import OutputError, RrrvibError
 from .atomic import atomic_path
 
-__all__ = ["prepare_dir", "by_product", "write_text", "write_json", "save_figure"]
+__all__ = ["prepare_dir", "remove_created_dirs", "by_product", "write_text", "write_json",
+           "save_figure"]
+
+
+#: directories :func:`prepare_dir` created in this command (removed again, if still empty,
+#: when the command fails: see :func:`remove_created_dirs`)
+created_dirs: list[Path] = []
 
 
 def prepare_dir(path, what: str = "output") -> Path:
     """Create the directory ``path`` (parents must exist); a clear error if it cannot be one."""
     path = Path(path)
+    existed = path.is_dir()
     try:
         path.mkdir(exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{path}: cannot create the {what} directory: "
                           f"{exc.strerror or exc}") from None
+    if not existed:
+        created_dirs.append(path)
     return path
+
+
+def remove_created_dirs() -> None:
+    """Remove the directories this command created that are still empty (after a failure)."""
+    while created_dirs:
+        with contextlib.suppress(OSError):
+            created_dirs.pop().rmdir()
 
 
 @contextlib.contextmanager
