@@ -125,8 +125,8 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
             ch = AXES.index(axis)
             out[axis] = _identify_axis(freq, H[:, a, ch], coh[:, a, ch], band, axis, opts,
                                        [fits[a, c] for c in range(n_cfg)])
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+    finally:  # after a failure: wait for the running fit (its warnings belong to this call)
+        pool.shutdown(wait=True, cancel_futures=True)
     return out
 
 

@@ -88,9 +88,14 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
         from .plots import render_identify_figures, save_figures
 
         figures = _Background(render_identify_figures, res)
-    path = write_artifact(output, STAGE, result_tree(res, data["q_config_rad"]),
-                          config_text=config_text, seed=cfg["seed"], inputs={"excite": art},
-                          force=force)
+    try:
+        path = write_artifact(output, STAGE, result_tree(res, data["q_config_rad"]),
+                              config_text=config_text, seed=cfg["seed"], inputs={"excite": art},
+                              force=force)
+    except BaseException:
+        if plots:  # what the drawing thread warns belongs to this failed command, not after it
+            figures.join()
+        raise
     if plots:
         with by_product(fig_dir):  # the identification itself is written and complete
             save_figures(figures.result(), fig_dir)
@@ -110,6 +115,9 @@ class _Background:
             self._out = fn(*args)
         except BaseException as exc:  # noqa: BLE001 - re-raised in the waiting thread
             self._exc = exc
+
+    def join(self) -> None:
+        self._thread.join()
 
     def result(self):
         self._thread.join()
