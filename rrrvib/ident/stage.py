@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import threading
+from concurrent.futures import wait
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +10,9 @@ import numpy as np
 from ..errors import DataFormatError
 from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
-from ..io.inputs import read_stage_input
+from ..io.background import in_background
 from ..io.byproducts import by_product, prepare_dir
+from ..io.inputs import read_stage_input
 from .identify import identify
 
 STAGE = "identify"
@@ -87,43 +88,19 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     if plots:  # drawn in memory meanwhile (the HDF5 write releases the interpreter)
         from .plots import render_identify_figures, save_figures
 
-        figures = _Background(render_identify_figures, res)
+        figures = in_background(render_identify_figures, res, name="identify-figures")
     try:
         path = write_artifact(output, STAGE, result_tree(res, data["q_config_rad"]),
                               config_text=config_text, seed=cfg["seed"], inputs={"excite": art},
                               force=force)
     except BaseException:
         if plots:  # what the drawing thread warns belongs to this failed command, not after it
-            figures.join()
+            wait([figures])
         raise
     if plots:
         with by_product(fig_dir):  # the identification itself is written and complete
             save_figures(figures.result(), fig_dir)
     return path
-
-
-class _Background:
-    """``fn(*args)`` in a daemon thread; :meth:`result` waits and returns or re-raises."""
-
-    def __init__(self, fn, *args):
-        self._out = self._exc = None
-        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
-        self._thread.start()
-
-    def _run(self, fn, args):
-        try:
-            self._out = fn(*args)
-        except BaseException as exc:  # noqa: BLE001 - re-raised in the waiting thread
-            self._exc = exc
-
-    def join(self) -> None:
-        self._thread.join()
-
-    def result(self):
-        self._thread.join()
-        if self._exc is not None:
-            raise self._exc
-        return self._out
 
 
 def frf_frd(art: Artifact, config: int, axis: str, channel: str | None = None):

@@ -113,17 +113,20 @@ def write_artifact(path, stage: str, data: dict, *, config_text: str, seed: int,
     snapshots = {k: v.snapshot for k, v in inputs.items() if isinstance(v, Artifact)}
     attrs = provenance_attrs(stage, config_text, seed, paths, snapshots)
     with atomic_path(path, force) as tmp:
+        failed = None
         try:
             with h5py.File(tmp, "w", libver="latest") as fh:  # metadata checksums
                 for name, val in attrs.items():
                     fh.attrs[name] = val
                 _write_tree(fh, data)
         except OSError as exc:  # disk full, quota, I/O error: the old output stays
-            for name, p in paths.items():  # an input removed under a file-to-file copy
-                check_unchanged(name, p, snapshots.get(name))
-            raise OutputError(f"{path}: cannot write: {str(exc).splitlines()[0]}") from None
-        for name, p in paths.items():  # copied datasets come from the same input as the rest
+            failed = OutputError(f"{path}: cannot write: {str(exc).splitlines()[0]}")
+        # copied datasets come from the input as it was read (and an input removed under a
+        # file-to-file copy is reported as such, not as a write error)
+        for name, p in paths.items():
             check_unchanged(name, p, snapshots.get(name))
+        if failed is not None:
+            raise failed
     return Path(path)
 
 

@@ -7,10 +7,10 @@ longer to import than the read takes).
 
 from __future__ import annotations
 
-import threading
 from concurrent.futures import Future
 
 from .artifact import Artifact, read_artifact
+from .background import in_background
 
 #: stage -> (stage of its input artifact, datasets it loads; ``None``: all)
 STAGE_INPUTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
@@ -29,13 +29,4 @@ def read_stage_input(stage: str, path) -> Artifact:
 def start_reading(stage: str, path) -> Future:
     """:func:`read_stage_input` in a background thread; ``.result()`` returns the artifact or
     raises what the read raised."""
-    fut: Future = Future()
-
-    def work():
-        try:
-            fut.set_result(read_stage_input(stage, path))
-        except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
-            fut.set_exception(exc)
-
-    threading.Thread(target=work, name=f"read-{stage}-input", daemon=True).start()
-    return fut
+    return in_background(read_stage_input, stage, path, name=f"read-{stage}-input")

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import ProvenanceError
+from .background import in_background
 
 FORMAT_VERSION = 1
 
@@ -28,10 +29,10 @@ _PENDING: dict[tuple, Future] = {}
 _PENDING_LOCK = threading.Lock()
 
 
-def _file_key(path: str | Path) -> tuple | None:
-    """Identity of a file's current content as far as ``stat`` tells: device, inode, size,
-    modification and change times (a rewrite in place that restores the mtime still changes
-    the ctime)."""
+def file_snapshot(path: str | Path) -> tuple | None:
+    """Identity of a file's current content as far as ``stat`` tells (``None`` if it is gone):
+    device, inode, size, modification and change times (a rewrite in place that restores the
+    mtime still changes the ctime). A stage takes it when it reads an input."""
     try:
         st = os.stat(path)
     except OSError:
@@ -40,15 +41,10 @@ def _file_key(path: str | Path) -> tuple | None:
             st.st_ctime_ns)
 
 
-def file_snapshot(path: str | Path) -> tuple | None:
-    """What :func:`check_unchanged` compares: the file's identity when a stage reads it."""
-    return _file_key(path)
-
-
 def check_unchanged(name: str, path: str | Path, snapshot: tuple | None) -> None:
     """Refuse to record ``path`` as input ``name`` if it changed since ``snapshot`` was taken
     (replaced, rewritten or removed while the stage ran)."""
-    if snapshot is not None and _file_key(path) != snapshot:
+    if snapshot is not None and file_snapshot(path) != snapshot:
         raise ProvenanceError(f"{path}: input {name} changed or was removed while the stage "
                               "ran; re-run the stage")
 
@@ -60,27 +56,17 @@ def prefetch_sha256(path: str | Path) -> None:
     the stage loads and processes it. A file changed since (other inode, size, mtime or ctime)
     is hashed again.
     """
-    key = _file_key(path)
+    key = file_snapshot(path)
     if key is None:
         return
     with _PENDING_LOCK:
-        if key in _PENDING:
-            return
-        fut: Future = Future()
-        _PENDING[key] = fut
-
-    def work():
-        try:
-            fut.set_result(_sha256_now(key[0]))
-        except BaseException as exc:  # noqa: BLE001 - re-raised by file_sha256
-            fut.set_exception(exc)
-
-    threading.Thread(target=work, name="sha256", daemon=True).start()
+        if key not in _PENDING:
+            _PENDING[key] = in_background(_sha256_now, key[0], name="sha256")
 
 
 def file_sha256(path: str | Path) -> str:
     """Hex sha256 of a file's bytes (the prefetched hash when :func:`prefetch_sha256` ran)."""
-    key = _file_key(path)
+    key = file_snapshot(path)
     with _PENDING_LOCK:
         fut = _PENDING.get(key) if key is not None else None
     if fut is not None:
@@ -88,7 +74,7 @@ def file_sha256(path: str | Path) -> str:
             digest = fut.result()
         except OSError:
             digest = None
-        if digest is not None and _file_key(path) == key:
+        if digest is not None and file_snapshot(path) == key:
             return digest
     return _sha256_now(path)
 
@@ -104,10 +90,10 @@ def provenance_attrs(stage: str, config_text: str, seed: int, inputs: dict[str, 
     snapshots = snapshots or {}
     record = {}
     for name, p in inputs.items():
-        check_unchanged(name, p, snapshots.get(name))
         try:
             digest = file_sha256(p)
         except OSError as exc:
+            check_unchanged(name, p, snapshots.get(name))  # removed since it was read
             raise ProvenanceError(f"{p}: input {name} cannot be read to record its hash: "
                                   f"{exc.strerror or exc}") from None
         check_unchanged(name, p, snapshots.get(name))
