@@ -131,6 +131,18 @@ def _correlate(out, data, w):
             out[i] += wj * d[i]
 
 
+@njit(cache=True, inline="always")
+def _less_conj_dot(S, i, sr, si, xr, xi, sx, yr, yi, sy, nq):
+    """``(sr + j si) - sum_m conj(x_m) y_m`` with ``x_m = S[xr + m sx, i] + j S[xi + m sx, i]``
+    and ``y_m`` likewise (window sums of line ``i``)."""
+    for m in range(nq):
+        ar, ai = S[xr + m * sx, i], S[xi + m * sx, i]
+        cr, ci = S[yr + m * sy, i], S[yi + m * sy, i]
+        sr -= ar * cr + ai * ci
+        si -= ar * ci - ai * cr
+    return complex(sr, si)
+
+
 #: below this fraction of the window's output energy the residual from sums is recomputed
 #: directly (double precision leaves ~1e-16 of the energy; 1e-9 keeps ~7 digits of the residual)
 _CANCEL = 1e-9
@@ -181,24 +193,12 @@ def _solve(S, i0, n, nq, p, H, rss, inv00, U, Y, lo, R, W, Q):
     for i in range(S.shape[1]):
         # normal equations G theta = b, one right-hand side per output and e_0 for inv00
         for a in range(n):
-            for c in range(n):
-                sr = S[a + c, i]
-                si = 0.0
-                for m in range(nq):  # conj(A_ma) A_mc
-                    ar, ai = S[iar + m * n + a, i], S[iai + m * n + a, i]
-                    cr, ci = S[iar + m * n + c, i], S[iai + m * n + c, i]
-                    sr -= ar * cr + ai * ci
-                    si -= ar * ci - ai * cr
-                G[a, c] = complex(sr, si)
-            for c in range(p):
-                sr = S[icr + a * p + c, i]
-                si = S[ici + a * p + c, i]
-                for m in range(nq):  # conj(A_ma) Qy_mc
-                    ar, ai = S[iar + m * n + a, i], S[iai + m * n + a, i]
-                    qr, qi = S[iqr + m * p + c, i], S[iqi + m * p + c, i]
-                    sr -= ar * qr + ai * qi
-                    si -= ar * qi - ai * qr
-                b[a, c] = complex(sr, si)
+            for c in range(n):  # Su_(a+c) - sum_m conj(A_ma) A_mc
+                G[a, c] = _less_conj_dot(S, i, S[a + c, i], 0.0, iar + a, iai + a, n,
+                                         iar + c, iai + c, n, nq)
+            for c in range(p):  # C_ac - sum_m conj(A_ma) Qy_mc
+                b[a, c] = _less_conj_dot(S, i, S[icr + a * p + c, i], S[ici + a * p + c, i],
+                                         iar + a, iai + a, n, iqr + c, iqi + c, p, nq)
             b[a, p] = 1.0 if a == 0 else 0.0
         # equilibrated Cholesky G = D Lc Lc^H D, D = diag(1 / scale); reciprocals, no divisions
         for a in range(n):
