@@ -38,8 +38,11 @@ def open_loop_points(P_points, K, freq_hz) -> np.ndarray:
     Returns
     -------
     ndarray, complex, shape (nf,)
+        :func:`rrrvib.synth.margins.loop_points` (the loop synth verifies with).
     """
-    return -np.asarray(P_points, complex) * freqresp_points(K, freq_hz)
+    from ..synth.margins import loop_points
+
+    return loop_points(P_points, freq_hz, K)
 
 
 def encirclements(one_plus_L) -> tuple[int, float, float]:
