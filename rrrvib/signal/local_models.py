@@ -68,42 +68,6 @@ def _columns(order, rational):
     return cols
 
 
-def _chol_solve(G, b):
-    """Solve batched Hermitian positive-definite systems in struct-of-arrays form.
-
-    ``G[i][j]`` and ``b[i][c]`` are arrays of shape (nb,); returns ``x[i][c]``.
-    """
-    n = len(G)
-    tiny = np.finfo(float).tiny
-    L = [[None] * n for _ in range(n)]
-    for j in range(n):
-        d = G[j][j].real
-        for k in range(j):
-            d = d - (L[j][k].real ** 2 + L[j][k].imag ** 2)
-        L[j][j] = np.sqrt(np.maximum(d, tiny))
-        for i in range(j + 1, n):
-            acc = G[i][j]
-            for k in range(j):
-                acc = acc - L[i][k] * L[j][k].conj()
-            L[i][j] = acc / L[j][j]
-    nc = len(b[0])
-    z = [[None] * nc for _ in range(n)]
-    for i in range(n):
-        for c in range(nc):
-            acc = b[i][c]
-            for k in range(i):
-                acc = acc - L[i][k] * z[k][c]
-            z[i][c] = acc / L[i][i]
-    x = [[None] * nc for _ in range(n)]
-    for i in range(n - 1, -1, -1):
-        for c in range(nc):
-            acc = z[i][c]
-            for k in range(i + 1, n):
-                acc = acc - L[k][i].conj() * x[k][c]
-            x[i][c] = acc / L[i][i]
-    return x
-
-
 def _interior_fits_lpm(lo, hi, R, order, U, Y):
     """Local polynomial fits for lines ``lo .. hi`` of every output column of ``Y`` at once.
 
