@@ -108,7 +108,8 @@ def test_gamma_is_the_verified_norm(design):
     f = np.geomspace(0.5, 499.0, 4000)
     H = CL(np.exp(2j * np.pi * f / FS))
     peak = max(np.linalg.norm(H[:, :, k], 2) for k in range(f.size))
-    assert peak <= design.gamma * (1 + 1e-6)
+    # hinf_norm (tol 1e-6) certifies that H((1 + 2 tol) gamma) has no imaginary eigenvalue
+    assert peak <= design.gamma * (1 + 2e-6)
     assert peak >= 0.99 * design.gamma
 
 
@@ -130,6 +131,41 @@ def test_config_rejects_unknown_keys_and_fills_defaults():
         synth_config({"s_peek_db": -18.0})
     with pytest.raises(ConfigError):
         synth_config({"solver": "magic"})
+
+
+def _peaked_uncertainty_weight():
+    """A 5-state bound of the identified kind: lead-lag plus resonant sections at 47, 180 Hz."""
+    s = ct.tf("s")
+    W = 0.02 * (s / (2 * np.pi * 10) + 1) / (s / (2 * np.pi * 600) + 1)
+    for f0, zz, zp in ((47.0, 0.3, 0.15), (180.0, 0.2, 0.05)):
+        w0 = 2 * np.pi * f0
+        W = W * (s ** 2 + 2 * zz * w0 * s + w0 ** 2) / (s ** 2 + 2 * zp * w0 * s + w0 ** 2)
+    return W
+
+
+def test_robustness_weight_bounds_the_identified_weight_with_fewer_states():
+    from rrrvib.synth.weights import robustness_weight
+    W_m = _peaked_uncertainty_weight()
+    np.testing.assert_allclose(np.abs(robustness_weight(W_m, 0.5, 0)(2j * np.pi * 28.0)),
+                               0.5 * abs(W_m(2j * np.pi * 28.0)), rtol=1e-12)
+    W_t = robustness_weight(W_m, 1.0, 2, band_hz=(1.0, 490.0))
+    assert ct.ss(W_t).nstates <= 2 < ct.ss(W_m).nstates
+    f = np.geomspace(1.0, 490.0, 7919)          # not the grid of the fit
+    ratio = np.abs(W_t(2j * np.pi * f)) / np.abs(W_m(2j * np.pi * f))
+    assert ratio.min() > 1.0 - 1e-4
+    with pytest.raises(ValueError, match="order"):
+        robustness_weight(W_m, 1.0, -1)
+    with pytest.raises(ConfigError, match="wt_order"):
+        synth_config({"wt_order": -2})
+
+
+def test_design_plant_order_drops_with_the_low_order_weight():
+    from rrrvib.synth.design import generalized_plant
+    W_m = _peaked_uncertainty_weight()
+    n_m = ct.ss(W_m).nstates
+    gp_full, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, {"wt_order": 0})
+    gp_low, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, {"wt_order": 1})
+    assert n_m == 5 and gp_full.nstates - gp_low.nstates == n_m - 1
 
 
 def test_default_config_file_matches_defaults():

@@ -6,6 +6,7 @@ import control
 
 from rrrvib.ident import (fit_tf, modal_parameters, multiplicative_uncertainty,
                           nominal_model, relative_error)
+from rrrvib.ident.uncertainty import bounding_weight
 
 
 def plant(f1, z1=0.02, f2=180.0, z2=0.01):
@@ -95,6 +96,39 @@ def test_bad_inputs(family):
         relative_error(f, H, H[0])
     with pytest.raises(ValueError, match="empty"):
         nominal_model(f, [])
+
+
+@pytest.mark.parametrize("order, n_peaks", [(2, 0), (1, 1), (3, 2)])
+def test_bounding_weight_is_a_tight_bound_of_the_given_envelope(order, n_peaks):
+    # envelope: a lightly damped resonance over a rising lead, known in closed form
+    f = np.geomspace(1.0, 400.0, 1500)
+    s = 2j * np.pi * f
+    w0 = 2 * np.pi * 60.0
+    env = np.abs(0.05 * (s / 30.0 + 1) / (s / 900.0 + 1)
+                 * (s ** 2 + 0.4 * w0 * s + w0 ** 2) / (s ** 2 + 0.1 * w0 * s + w0 ** 2))
+    W = bounding_weight(f, env, order=order, n_peaks=n_peaks)
+    assert control.ss(W).nstates == order + 2 * n_peaks
+    ratio = np.abs(W(s)) / env
+    assert ratio.min() >= 1.0 and ratio.min() < 1.0 + 1e-6     # touches the envelope
+    assert np.all(np.real(W.poles()) < 0) and np.all(np.real(W.zeros()) < 0)
+    if n_peaks > 1:
+        return      # more sections than peaks: the fit is ill-conditioned, not comparable
+    # the same weight as the identified bound on these data
+    _, W_mu = multiplicative_uncertainty(f, (1.0 + env)[None, :], control.tf([1.0], [1.0]),
+                                         order=order, n_peaks=n_peaks)
+    np.testing.assert_allclose(np.abs(W_mu(s)), np.abs(W(s)), rtol=1e-9)
+
+
+def test_bounding_weight_bad_inputs():
+    f = np.geomspace(1.0, 100.0, 50)
+    with pytest.raises(ValueError, match="shape"):
+        bounding_weight(f, np.ones(49))
+    with pytest.raises(ValueError, match="finite"):
+        bounding_weight(f, np.full(50, np.nan))
+    with pytest.raises(ValueError, match="order"):
+        bounding_weight(f, np.ones(50), order=-1)
+    with pytest.raises(ValueError, match="positive"):
+        bounding_weight(-f, np.ones(50))
 
 
 def test_weight_jacobian_matches_central_differences():

@@ -8,8 +8,8 @@ import numpy as np
 import control
 from scipy.optimize import least_squares
 
-__all__ = ["frequency_response", "nominal_model", "multiplicative_uncertainty",
-           "relative_error"]
+__all__ = ["bounding_weight", "frequency_response", "nominal_model",
+           "multiplicative_uncertainty", "relative_error"]
 
 
 def frequency_response(model, freq_hz) -> np.ndarray:
@@ -208,7 +208,44 @@ def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int =
     use = np.isfinite(env)
     if not np.any(use):
         raise ValueError("mask selects no frequency")
-    fu, eu = f[use], np.maximum(env[use], 1e-12)
+    W = bounding_weight(f[use], env[use], order=order, n_peaks=n_peaks,
+                        under_penalty=under_penalty, n_fit=n_fit)
+    return rel, W
+
+
+def bounding_weight(freq_hz, envelope, *, order: int = 2, n_peaks: int = 2,
+                    under_penalty: float = 10.0, n_fit: int = 400):
+    """Stable, minimum-phase, biproper weight whose magnitude bounds ``envelope`` from above.
+
+    Parameters
+    ----------
+    freq_hz : array_like, shape (nf,)
+        Increasing positive frequencies in Hz.
+    envelope : array_like, shape (nf,)
+        Magnitudes to bound (e.g. the largest relative model error at each frequency).
+    order, n_peaks, under_penalty, n_fit
+        As in :func:`multiplicative_uncertainty`: ``order`` real zero/pole pairs and
+        ``n_peaks`` resonant sections, so ``W`` has ``order + 2 n_peaks`` states.
+
+    Returns
+    -------
+    W : control.TransferFunction
+        ``|W(j 2 pi f)| >= envelope`` at every given frequency: the shape of ``log |W|`` is
+        fitted in least squares (under-bounding penalised), then the gain is raised until the
+        bound holds.
+    """
+    fu = np.asarray(freq_hz, dtype=float)
+    eu = np.asarray(envelope, dtype=float)
+    if fu.ndim != 1 or fu.size == 0 or np.any(fu <= 0) or not np.all(np.isfinite(fu)):
+        raise ValueError("freq_hz must be a 1-D array of positive frequencies in Hz")
+    if eu.shape != fu.shape or not np.all(np.isfinite(eu)):
+        raise ValueError("envelope must be finite and of the shape of freq_hz")
+    if int(order) != order or order < 0:
+        raise ValueError(f"order must be a non-negative integer, got {order!r}")
+    if int(n_peaks) != n_peaks or n_peaks < 0:
+        raise ValueError(f"n_peaks must be a non-negative integer, got {n_peaks!r}")
+    order, n_peaks = int(order), int(n_peaks)
+    eu = np.maximum(eu, 1e-12)
     # Log-spaced subset for the shape fit: the envelope's running maximum
     # over each log bin, so narrow peaks are kept.
     edges = np.geomspace(fu[0], fu[-1] * (1 + 1e-12), min(n_fit, fu.size) + 1)
@@ -221,10 +258,6 @@ def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int =
         eb.append(eu[sel][j])
     fb, leb = np.array(fb), np.log(np.array(eb))
     wb = 2 * np.pi * fb
-    order = int(order)
-    if int(n_peaks) != n_peaks or n_peaks < 0:
-        raise ValueError(f"n_peaks must be a non-negative integer, got {n_peaks!r}")
-    n_peaks = int(n_peaks)
 
     def unpack(theta):
         lk = theta[0]
@@ -275,4 +308,4 @@ def multiplicative_uncertainty(freq_hz, H_all, G_nom, mask=None, *, order: int =
     W = _weight_tf(np.exp(lk), z, p, bumps)
     ratio = np.max(eu / np.abs(frequency_response(W, fu)))
     W = _weight_tf(np.exp(lk) * ratio * (1.0 + 1e-9), z, p, bumps)
-    return rel, W
+    return W

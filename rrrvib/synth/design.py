@@ -51,6 +51,7 @@ SYNTH_DEFAULTS: dict = {
     "wu_high_db": 30.0,           # W_u at infinity [dB]
     "wu_order_high": 2,
     "wt_scale": 1.0,              # W_t = wt_scale * W_m in synthesis
+    "wt_order": 2,                # W_t: real zero/pole pairs of an upper bound of |W_m| (0: W_m)
     "force_gain": 0.15,           # weight of the force disturbance at the plant input [N]
     "noise_gain": 0.0,            # weight of a sensor-noise input on the measurement (0: none)
     "rs_exclude_rel": 0.0,        # if > 0: RS check also reported outside f1 (1 +- this)
@@ -89,6 +90,9 @@ def synth_config(cfg_synth: dict | None) -> dict:
               "wu_high_hz", "wt_scale"):
         if not isinstance(out[k], (int, float)) or out[k] < 0:
             raise ConfigError(f"[synth] {k}: expected a non-negative number, got {out[k]!r}")
+    if not isinstance(out["wt_order"], int) or out["wt_order"] < 0:
+        raise ConfigError(f"[synth] wt_order: expected a non-negative integer, "
+                          f"got {out['wt_order']!r}")
     return out
 
 
@@ -282,12 +286,13 @@ def weight_center_hz(cfg, mode_hz, G_set=None) -> float:
     return float(0.5 * (min(modes) + max(modes)))
 
 
-def _weights(cfg, mode_hz, W_m):
+def _weights(cfg, mode_hz, W_m, fs_hz):
     W_p = performance_weight(mode_hz, cfg["s_peak_db"], cfg["s_max_db"], cfg["wp_rel_width"])
     W_u = control_weight(cfg["wu_band_db"], cfg["wu_low_hz"], cfg["wu_low_db"],
                          cfg["wu_high_hz"], cfg["wu_high_db"],
                          order_low=int(cfg["wu_order_low"]), order_high=int(cfg["wu_order_high"]))
-    W_t = robustness_weight(W_m, cfg["wt_scale"])
+    W_t = robustness_weight(W_m, cfg["wt_scale"], cfg["wt_order"],
+                            band_hz=(1.0, 0.49 * float(fs_hz)))
     return W_p, W_u, W_t
 
 
@@ -306,7 +311,7 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = N
     if not G_nom.isctime(strict=True):
         raise SynthesisError("ill_posed", "G_nom must be a continuous-time model")
     mode_hz, mode_zeta = mode_of(G_nom, cfg["mode_freq_hz"])
-    W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m)
+    W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m, fs_hz)
     F_d = filter_ss(F_ba, dt)
     P_d = discretize_plant(G_nom, dt, int(cfg["delay_samples"]))
     if cfg["method"] == "discrete":

@@ -121,11 +121,25 @@ def control_weight(band_db: float, low_hz: float, low_db: float, high_hz: float,
     return ct.tf(w)
 
 
-def robustness_weight(W_m, scale: float = 1.0) -> ct.TransferFunction:
+def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
+                      band_hz: tuple[float, float] = (1.0, 490.0)) -> ct.TransferFunction:
     """Weight ``W_t`` on the complementary sensitivity from the multiplicative bound ``W_m``.
 
     ``||W_m T||_inf < 1`` is the robust-stability condition for ``G = G_nom (1 + Delta W_m)``,
     ``||Delta||_inf <= 1``; ``scale`` (default 1) relaxes or tightens the weight used in
-    synthesis.
+    synthesis. With ``order > 0`` the weight is a low-order upper bound of ``|W_m|`` over
+    ``band_hz`` (``order`` real zero/pole pairs, fitted like the identified bound by
+    :func:`rrrvib.ident.uncertainty.bounding_weight`): every state of ``W_t`` is a state of
+    the generalized plant and of the full-order compensator, and ``|W_t| >= |W_m|`` keeps the
+    synthesis at least as conservative as with ``W_m`` itself.
     """
-    return ct.tf(scale * ct.tf(W_m))
+    W_m = ct.tf(W_m)
+    if int(order) != order or order < 0:
+        raise ValueError(f"order must be a non-negative integer, got {order!r}")
+    if order:
+        from ..ident.uncertainty import bounding_weight
+
+        f = np.geomspace(band_hz[0], band_hz[1], 2000)
+        mag = np.abs(W_m(2j * np.pi * f))
+        W_m = bounding_weight(f, mag, order=int(order), n_peaks=0)
+    return ct.tf(scale * W_m)
