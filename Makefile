@@ -27,6 +27,9 @@ $(INSTALLED): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# byte-compile the editable source once (environments with PYTHONDONTWRITEBYTECODE
+	@# would otherwise compile it on every command)
+	$(BIN)/python -m compileall -q rrrvib > /dev/null
 	@touch $@
 
 install: $(INSTALLED)
