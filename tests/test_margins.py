@@ -131,3 +131,33 @@ def test_nyquist_rejects_coarse_grid():
     f = np.array([0.0, 1.0, 3.18, 3.2, 10.0, 100.0])
     with pytest.raises(ValueError):
         nyquist_winding(L(2j * np.pi * f) * 50)
+
+
+def test_reliable_mask_limits_what_is_judged():
+    # L = k / (s (s + 1)): one gain crossover, max |S| where |1 + L| is smallest
+    k = 4.0
+    f = np.geomspace(1e-3, 10, 4001)
+    s = 2j * np.pi * f
+    L = k / (s * (s + 1))
+    full = loop_margins(L, f)
+    wc = np.sqrt((-1 + np.sqrt(1 + 4 * k ** 2)) / 2)
+    assert full.crossover_freqs_hz.size == 1
+    assert full.crossover_freqs_hz[0] == pytest.approx(wc / (2 * np.pi), rel=1e-4)
+    # the crossover on an unreliable line: not judged (nan), not "no crossing" (inf)
+    ok = np.ones(f.size, bool)
+    ok[np.argmin(np.abs(f - wc / (2 * np.pi)))] = False
+    m = loop_margins(L, f, reliable=ok)
+    assert np.isnan(m.pm_deg) and m.crossover_freqs_hz.size == 0
+    # max |S| over the reliable points only: brute force on the masked set
+    ok = f < 0.5 * full.s_max_freq_hz
+    m = loop_margins(L, f, reliable=ok)
+    dist = np.abs(1 + L[ok])
+    assert m.modulus_margin == pytest.approx(dist.min(), rel=1e-12)
+    assert m.s_max_freq_hz == pytest.approx(f[ok][np.argmin(dist)], rel=1e-12)
+    # |S| at a frequency whose neighbours are unreliable is not judged
+    f0 = 0.9 * full.s_max_freq_hz
+    assert np.isnan(loop_margins(L, f, s_at_hz=f0, reliable=ok).s_at_db)
+    s0 = loop_margins(L, f, s_at_hz=f0).s_at_db
+    exact = -20 * np.log10(abs(1 + k / (2j * np.pi * f0 * (2j * np.pi * f0 + 1))))
+    assert s0 == pytest.approx(exact, abs=1e-4)
+    assert np.isnan(loop_margins(L, f, reliable=np.zeros(f.size, bool)).s_max_db)

@@ -1,4 +1,4 @@
-"""Frequency-domain checks of rrrvib.validate against closed-loop poles, dlsim and synth.margins."""
+"""Frequency-domain checks of rrrvib.validate against closed-loop poles, dlsim and exact margins."""
 
 import numpy as np
 import control as ct
@@ -74,7 +74,8 @@ def test_encirclements_of_a_circle():
     assert n == 0
 
 
-def test_margins_agree_with_synth_margins():
+def test_margins_on_points_agree_with_the_refined_model_margins():
+    # the table's figures interpolate between points; the model's are refined on the exact loop
     from rrrvib.synth import margins
 
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")

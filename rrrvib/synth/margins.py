@@ -15,8 +15,8 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ..freqresp import freqresp_evaluator
 
-__all__ = ["LoopMargins", "loop_margins", "loop_points", "nyquist_winding", "nyquist_stable",
-           "frequency_grid_hz"]
+__all__ = ["LoopMargins", "loop_margins", "loop_points", "sensitivity_at_db", "encirclements",
+           "nyquist_winding", "nyquist_stable", "frequency_grid_hz"]
 
 
 @dataclass(frozen=True)
@@ -106,8 +106,34 @@ def _sign_changes(x):
     return np.nonzero(np.signbit(x[:-1]) != np.signbit(x[1:]))[0]
 
 
+def _fraction(f, i, fr) -> float:
+    """Position of ``fr`` between ``f[i]`` and ``f[i + 1]``, in ``log f`` (in ``f`` from 0)."""
+    if f[i] == 0:
+        return float(fr / f[i + 1])
+    return float((np.log(fr) - np.log(f[i])) / (np.log(f[i + 1]) - np.log(f[i])))
+
+
+def sensitivity_at_db(freq_hz, L_points, f0_hz: float, reliable=None) -> float:
+    """``20 log10 |S(f0)|`` from frequency points of ``L``: ``L`` interpolated linearly in
+    ``log f`` between the two points around ``f0`` (``nan`` outside the points, or when either
+    of them is not ``reliable``)."""
+    f = np.asarray(freq_hz, float)
+    h = np.asarray(L_points, complex).reshape(-1)
+    k = int(np.searchsorted(f, f0_hz))
+    if f0_hz == f[0]:
+        k = 1
+    if k == 0 or k >= f.size:
+        return np.nan
+    if reliable is not None and not (reliable[k - 1] and reliable[k]):
+        return np.nan
+    t = _fraction(f, k - 1, f0_hz)
+    ls = (1.0 - t) * h[k - 1] + t * h[k]
+    return float(-20.0 * np.log10(abs(1.0 + ls)))
+
+
 def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: float = 0.1,
-                 f_max_hz: float | None = None, n_grid: int = 4000) -> LoopMargins:
+                 f_max_hz: float | None = None, n_grid: int = 4000,
+                 reliable=None) -> LoopMargins:
     """Phase, gain and modulus margins of a loop, and sensitivity figures.
 
     Parameters
@@ -122,6 +148,12 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         Frequencies [Hz] of the points when ``L`` is an array.
     s_at_hz : float, optional
         Frequency [Hz] at which ``|S|`` is reported (e.g. the first mode).
+    reliable : array_like of bool, optional
+        Points that may be judged (e.g. coherent lines of a measured FRF inside the judged
+        band): a crossing counts only when both points around it are reliable, the modulus
+        margin and ``max |S|`` are taken over reliable points, and ``|S(s_at_hz)|`` needs both
+        neighbours reliable. The phase margin is ``nan`` when ``|L|`` crosses 1 only between
+        unreliable points (not judged), ``inf`` when it never does. Default: every point.
 
     Returns
     -------
@@ -153,11 +185,18 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
             raise ValueError("loop_margins: L and freq_hz must have the same length")
     if f.size < 2 or np.any(np.diff(f) <= 0):
         raise ValueError("loop_margins: need at least two increasing frequencies")
-    lf = np.log(f)
+    ok = np.ones(f.shape, bool) if reliable is None else np.asarray(reliable, bool)
+    if ok.shape != f.shape:
+        raise ValueError("loop_margins: reliable must have one entry per frequency")
+    pair_ok = ok[:-1] & ok[1:]
+    if f[0] < 0:
+        raise ValueError("loop_margins: frequencies must be non-negative")
+    with np.errstate(divide="ignore"):
+        lf = np.log(f)          # points are interpolated in log f (linearly from f = 0)
 
     def refine(fun, i):
         """Root of ``fun`` (real function of f) between grid points i and i+1."""
-        if evaluate is not None:
+        if evaluate is not None and f[i] > 0:
             g = lambda x: fun(evaluate(np.exp(x)))
             try:
                 return float(np.exp(brentq(g, lf[i], lf[i + 1], xtol=1e-12)))
@@ -165,27 +204,31 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
                 pass
         a, b = fun(h[i]), fun(h[i + 1])
         t = a / (a - b) if a != b else 0.5
+        if f[i] == 0:
+            return float(t * f[i + 1])
         return float(np.exp(lf[i] + t * (lf[i + 1] - lf[i])))
 
     def value_at(fr, i):
         if evaluate is not None:
             return complex(evaluate(fr))
-        t = (np.log(fr) - lf[i]) / (lf[i + 1] - lf[i])
+        t = _fraction(f, i, fr)
         mag = np.exp((1 - t) * np.log(abs(h[i])) + t * np.log(abs(h[i + 1])))
         dph = np.angle(h[i + 1] / h[i])
         return complex(mag * np.exp(1j * (np.angle(h[i]) + t * dph)))
 
     # gain crossovers: log|L| = 0
-    logmag = np.log(np.abs(h))
+    with np.errstate(divide="ignore"):
+        logmag = np.log(np.abs(h))
     wc, pms = [], []
-    for i in _sign_changes(logmag):
+    gain_x = _sign_changes(logmag)
+    for i in gain_x[pair_ok[gain_x]]:
         fc = refine(lambda x: np.log(np.abs(x)), i)
         wc.append(fc)
         pms.append(np.remainder(np.angle(value_at(fc, i), deg=True), 360.0) - 180.0)
     # phase crossovers: Im L = 0 with Re L < 0
     w180, gms = [], []
     for i in _sign_changes(h.imag):
-        if h[i].real >= 0 and h[i + 1].real >= 0:
+        if not pair_ok[i] or (h[i].real >= 0 and h[i + 1].real >= 0):
             continue
         fp = refine(lambda x: np.imag(x), i)
         val = value_at(fp, i)
@@ -195,11 +238,12 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
     wc, pms, w180, gms = map(np.asarray, (wc, pms, w180, gms))
 
     # modulus margin
-    dist = np.abs(1.0 + h)
+    dist = np.where(ok, np.abs(1.0 + h), np.inf)
     k = int(np.argmin(dist))
-    fm, mm = f[k], dist[k]
-    if evaluate is not None:
+    fm, mm = (f[k], dist[k]) if ok[k] else (np.nan, np.nan)
+    if evaluate is not None and ok[k] and f[k] > 0:
         lo, hi = lf[max(k - 1, 0)], lf[min(k + 1, f.size - 1)]
+        lo = lo if np.isfinite(lo) else lf[k]
         res = minimize_scalar(lambda x: abs(1.0 + complex(evaluate(np.exp(x)))),
                               bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         if res.fun < mm:
@@ -208,7 +252,7 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         j = int(np.argmin(np.abs(pms)))
         pm, fpm = float(pms[j]), float(wc[j])
     else:
-        pm, fpm = np.inf, np.nan
+        pm, fpm = (np.inf if gain_x.size == 0 else np.nan), np.nan
     if gms.size:
         j = int(np.argmin(np.abs(gms)))
         gm, fgm = float(gms[j]), float(w180[j])
@@ -216,10 +260,9 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         gm, fgm = np.inf, np.nan
     if s_at_hz is not None:
         if evaluate is not None:
-            ls = complex(evaluate(s_at_hz))
+            s_at = float(-20.0 * np.log10(abs(1.0 + complex(evaluate(s_at_hz)))))
         else:
-            ls = complex(np.interp(np.log(s_at_hz), lf, h.real) + 1j * np.interp(np.log(s_at_hz), lf, h.imag))
-        s_at = float(-20.0 * np.log10(abs(1.0 + ls)))
+            s_at = sensitivity_at_db(f, h, s_at_hz, ok)
     else:
         s_at, s_at_hz = np.nan, np.nan
     return LoopMargins(pm_deg=pm, pm_freq_hz=fpm, gm_db=gm, gm_freq_hz=fgm,
@@ -228,6 +271,54 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
                        s_at_db=s_at, s_at_freq_hz=float(s_at_hz),
                        crossover_freqs_hz=wc, phase_margins_deg=pms,
                        phase_crossover_freqs_hz=w180, gain_margins_db=gms)
+
+
+def encirclements(one_plus_L) -> tuple[int, float, float]:
+    """Counter-clockwise encirclements of the origin by ``1 + L`` on the full Nyquist contour.
+
+    Parameters
+    ----------
+    one_plus_L : array_like, complex, shape (nf,)
+        ``1 + L`` on increasing frequencies from (near) 0 to (near) the Nyquist frequency.
+
+    Returns
+    -------
+    n_ccw : int
+        Encirclements over ``theta in [-pi, pi]``, twice the winding over ``[0, pi]`` by
+        conjugate symmetry.
+    max_step_rad : float
+        Largest phase increment of ``1 + L`` between neighbouring points, or of the closure
+        at either end (from the real axis to the end point and back on the mirrored half,
+        twice the angle to the axis); above ``pi / 2`` the grid does not resolve the curve and
+        the count may be wrong.
+    residual : float
+        Distance of the winding over ``[0, pi]`` (in units of ``pi``) from an integer.
+
+    Notes
+    -----
+    The curve of a real system is real at ``theta = 0`` and ``theta = pi``. When a grid does not
+    reach these points, each end is closed to the real axis on the side where it lies (to the
+    positive real axis whenever ``Re(1 + L) > 0`` there, the usual case with ``|L| < 1`` at the
+    ends). The half-contour winding ``Delta arg / pi`` is then an integer ``N`` and the argument
+    principle gives ``Z = P - N`` closed-loop poles outside the unit circle for ``P`` unstable
+    open-loop poles (e.g. Skogestad & Postlethwaite, *Multivariable Feedback Control*, 2005,
+    Thm. 4.9, for the discrete contour).
+    """
+    v = np.asarray(one_plus_L, complex)
+    if v.size < 2 or np.any(v == 0):
+        return 0, np.inf, np.inf
+    steps = np.angle(v[1:] / v[:-1])
+
+    def _to_axis(z):
+        return 0.0 if z.real >= 0 else np.pi
+
+    start = np.angle(v[0] * np.exp(-1j * _to_axis(v[0])))     # from the axis to v[0]
+    end = np.angle(np.exp(1j * _to_axis(v[-1])) / v[-1])      # from v[-1] back to the axis
+    total = start + steps.sum() + end
+    half = total / np.pi
+    n = int(np.round(half))
+    max_step = max(float(np.max(np.abs(steps))), 2.0 * abs(start), 2.0 * abs(end))
+    return n, max_step, float(abs(half - n))
 
 
 def nyquist_winding(L_points) -> int:
@@ -264,12 +355,11 @@ def nyquist_winding(L_points) -> int:
     if np.any(np.abs(v) == 0):
         raise ValueError("nyquist_winding: 1 + L vanishes on the grid (closed-loop pole on the "
                          "stability boundary)")
-    closed = np.concatenate([np.conj(v[::-1]), v, np.conj(v[-1:])])
-    steps = np.angle(closed[1:] / closed[:-1])
-    if np.max(np.abs(steps)) > 0.75 * np.pi:
+    n, step, _ = encirclements(v)
+    if step > 0.75 * np.pi:
         raise ValueError("nyquist_winding: frequency grid too coarse for 1 + L "
-                         f"(a step of {np.degrees(np.max(np.abs(steps))):.0f} deg)")
-    return int(np.rint(np.sum(steps) / (2 * np.pi)))
+                         f"(a step of {np.degrees(step):.0f} deg)")
+    return n
 
 
 def nyquist_stable(L_points, n_unstable_open_loop: int = 0) -> bool:

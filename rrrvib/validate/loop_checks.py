@@ -18,6 +18,7 @@ import numpy as np
 import control as ct
 
 from ..freqresp import freqresp_points, is_discrete as _is_discrete, ss_matrices as _ss_mats
+from ..synth.margins import encirclements, loop_margins as _margins, loop_points, sensitivity_at_db
 
 __all__ = ["freqresp_points", "open_loop_points", "encirclements", "nyquist_check",
            "loop_margins", "s_at_db", "judge_loop", "loop_grid_hz", "parametric_loop",
@@ -40,54 +41,7 @@ def open_loop_points(P_points, K, freq_hz) -> np.ndarray:
     ndarray, complex, shape (nf,)
         :func:`rrrvib.synth.margins.loop_points` (the loop synth verifies with).
     """
-    from ..synth.margins import loop_points
-
     return loop_points(P_points, freq_hz, K)
-
-
-def encirclements(one_plus_L) -> tuple[int, float, float]:
-    """Counter-clockwise encirclements of the origin by ``1 + L`` on the full Nyquist contour.
-
-    Parameters
-    ----------
-    one_plus_L : array_like, complex, shape (nf,)
-        ``1 + L`` on increasing frequencies from (near) 0 to (near) the Nyquist frequency.
-
-    Returns
-    -------
-    n_ccw : int
-        Encirclements over ``theta in [-pi, pi]``, twice the winding over ``[0, pi]`` by
-        conjugate symmetry.
-    max_step_rad : float
-        Largest phase increment of ``1 + L`` between neighbouring points; above ``pi / 2`` the
-        grid does not resolve the curve and the count may be wrong.
-    residual : float
-        Distance of the winding over ``[0, pi]`` (in units of ``pi``) from an integer.
-
-    Notes
-    -----
-    The curve of a real system is real at ``theta = 0`` and ``theta = pi``. When a grid does not
-    reach these points, each end is closed to the real axis on the side where it lies (to the
-    positive real axis whenever ``Re(1 + L) > 0`` there, the usual case with ``|L| < 1`` at the
-    ends). The half-contour winding ``Delta arg / pi`` is then an integer ``N`` and the argument
-    principle gives ``Z = P - N`` closed-loop poles outside the unit circle for ``P`` unstable
-    open-loop poles (e.g. Skogestad & Postlethwaite, *Multivariable Feedback Control*, 2005,
-    Thm. 4.9, for the discrete contour).
-    """
-    v = np.asarray(one_plus_L, complex)
-    if v.size < 2 or np.any(v == 0):
-        return 0, np.inf, np.inf
-    steps = np.angle(v[1:] / v[:-1])
-
-    def _to_axis(z):
-        return 0.0 if z.real >= 0 else np.pi
-
-    start = np.angle(v[0] * np.exp(-1j * _to_axis(v[0])))     # from the axis to v[0]
-    end = np.angle(np.exp(1j * _to_axis(v[-1])) / v[-1])      # from v[-1] back to the axis
-    total = start + steps.sum() + end
-    half = total / np.pi
-    n = int(np.round(half))
-    return n, float(np.max(np.abs(steps))), float(abs(half - n))
 
 
 def count_unstable_poles(sys) -> int:
@@ -126,99 +80,34 @@ def nyquist_check(L, n_open_loop_unstable: int = 0) -> dict:
             "max_step_deg": float(np.degrees(step))}
 
 
-def _crossings(x):
-    """Indices ``k`` with a sign change of ``x`` between ``k`` and ``k + 1``."""
-    s = np.sign(x)
-    return np.nonzero(s[:-1] * s[1:] < 0)[0]
-
-
 def loop_margins(freq_hz, L, reliable=None) -> dict:
     """Phase, gain and modulus margins and the sensitivity peak from frequency points of ``L``.
 
-    Parameters
-    ----------
-    freq_hz : array_like, shape (nf,)
-    L : array_like, complex, shape (nf,)
-        Loop gain ``-P K``.
-    reliable : array_like of bool, shape (nf,), optional
-        Lines that may be judged (coherent measurements inside the judged band); a crossing is
-        judged only when both lines around it are reliable. Default: all.
-
-    Returns
-    -------
-    dict
-        ``pm_deg`` smallest phase margin over the judged gain crossings, ``180 - |arg L|`` at
-        ``|L| = 1`` (``inf`` when ``|L|`` never reaches 1, ``nan`` when every crossing is on an
-        unreliable line), ``pm_hz``; ``gm_db`` the gain margin of smallest magnitude over the
-        phase crossings ``arg L = 180 deg`` (``-20 log10 |L|``: positive when the gain may grow,
-        negative when a gain *decrease* destabilises), ``gm_hz``; ``mm`` modulus margin
-        ``min |1 + L|``; ``s_max_db`` ``max 20 log10 |S|`` and ``s_max_hz``; ``n_gain_crossings``.
+    :func:`rrrvib.synth.margins.loop_margins` on the points (the figures synth verifies with),
+    as a row: ``pm_deg`` the smallest phase distance ``180 - |arg L|`` to ``-1`` over the judged
+    gain crossings (``inf`` when ``|L|`` never reaches 1, ``nan`` when every crossing lies on
+    unreliable lines), ``pm_hz``; ``gm_db`` the gain margin of smallest magnitude over the
+    phase crossings (``-20 log10 |L|``: positive when the gain may grow, negative when a gain
+    *decrease* destabilises), ``gm_hz``; ``mm`` ``min |1 + L|``; ``s_max_db``, ``s_max_hz``;
+    ``n_gain_crossings``.
 
     Notes
     -----
     A loop around a resonance crosses ``|L| = 1`` several times and may lose stability by a
     phase error of either sign, so each crossing contributes the phase distance
     ``180 - |arg L|`` between ``L`` and ``-1`` (Kostic, de Jager & Steinbuch report the 30 deg
-    of Fig. 10 this way). Crossings are located by linear interpolation in ``log |L|`` (gain)
-    and in ``Im L`` (phase) between neighbouring lines.
+    of Fig. 10 this way).
     """
-    f = np.asarray(freq_hz, float)
-    L = np.asarray(L, complex)
-    ok = np.ones(f.shape, bool) if reliable is None else np.asarray(reliable, bool)
-    pair_ok = ok[:-1] & ok[1:]
-    mag = np.abs(L)
-    with np.errstate(divide="ignore"):
-        lg = np.log(np.maximum(mag, 1e-300))
-    pms, pm_f = [], []
-    kx = _crossings(lg)
-    for k in kx[pair_ok[kx]]:
-        t = lg[k] / (lg[k] - lg[k + 1])
-        ph = np.angle(L[k]) + t * np.angle(L[k + 1] / L[k])
-        ph = np.angle(np.exp(1j * ph))
-        pms.append(180.0 - abs(np.degrees(ph)))
-        pm_f.append(f[k] + t * (f[k + 1] - f[k]))
-    if pms:
-        i = int(np.argmin(pms))
-        pm, pm_hz = float(pms[i]), float(pm_f[i])
-    else:
-        pm, pm_hz = (np.inf if kx.size == 0 else np.nan), np.nan
-    gms, gm_f = [], []
-    kp = _crossings(L.imag)
-    for k in kp[pair_ok[kp]]:
-        t = L.imag[k] / (L.imag[k] - L.imag[k + 1])
-        z = L[k] + t * (L[k + 1] - L[k])
-        if z.real < 0:
-            gms.append(-20.0 * np.log10(abs(z.real)))
-            gm_f.append(f[k] + t * (f[k + 1] - f[k]))
-    if gms:
-        i = int(np.argmin(np.abs(gms)))
-        gm, gm_hz = float(gms[i]), float(gm_f[i])
-    else:
-        gm, gm_hz = np.inf, np.nan
-    S = 1.0 / (1.0 + L)
-    if np.any(ok):
-        sd = 20.0 * np.log10(np.abs(S))
-        sd_ok = np.where(ok, sd, -np.inf)
-        j = int(np.argmax(sd_ok))
-        s_max_db, s_max_hz = float(sd_ok[j]), float(f[j])
-        mm = float(np.min(np.abs(1.0 + L[ok])))
-    else:
-        s_max_db = s_max_hz = mm = np.nan
-    return {"pm_deg": pm, "pm_hz": pm_hz, "gm_db": gm, "gm_hz": gm_hz, "mm": mm,
-            "s_max_db": s_max_db, "s_max_hz": s_max_hz, "n_gain_crossings": len(pms)}
+    m = _margins(np.asarray(L, complex), np.asarray(freq_hz, float), reliable=reliable)
+    return {"pm_deg": abs(m.pm_deg), "pm_hz": m.pm_freq_hz, "gm_db": m.gm_db,
+            "gm_hz": m.gm_freq_hz, "mm": m.modulus_margin, "s_max_db": m.s_max_db,
+            "s_max_hz": m.s_max_freq_hz, "n_gain_crossings": int(m.crossover_freqs_hz.size)}
 
 
 def s_at_db(freq_hz, L, f0, reliable=None):
-    """``20 log10 |S(f0)|`` interpolated in dB between the two lines around ``f0``."""
-    f = np.asarray(freq_hz, float)
-    k = int(np.searchsorted(f, f0))
-    if k == 0 or k >= f.size:
-        return np.nan
-    if reliable is not None and not (reliable[k - 1] and reliable[k]):
-        return np.nan
-    sd = -20.0 * np.log10(np.abs(1.0 + np.asarray(L[k - 1:k + 1], complex)))
-    t = (f0 - f[k - 1]) / (f[k] - f[k - 1])
-    return float(sd[0] + t * (sd[1] - sd[0]))
+    """``20 log10 |S(f0)|`` between the two lines around ``f0``
+    (:func:`rrrvib.synth.margins.sensitivity_at_db`)."""
+    return sensitivity_at_db(freq_hz, L, f0, reliable)
 
 
 def judge_loop(name, freq_hz, L, opts, *, n_open_loop_unstable=0, reliable=None,
