@@ -118,3 +118,34 @@ def test_input_shapes_are_checked():
     with pytest.raises(ValueError, match="compensator"):
         simulate(P, Q[None], Z, Z, np.zeros((10, 3)), seed_seq=0,
                  compensator=(np.eye(2), np.zeros((2, 3)), np.zeros((3, 2)), np.zeros((2, 2))))
+
+
+def test_compensator_acts_on_the_accelerometer_minus_the_given_reference():
+    # a static compensator u = D (y - y_ref): the force it applies, read back from the
+    # recorded channels, is D times the recorded accelerometer output minus the reference
+    n = 300
+    rng = np.random.default_rng(5)
+    y_ref = np.zeros((1, n, 3))
+    y_ref[0, :, 1] = 0.05 * rng.normal(size=n)
+    D = np.zeros((3, 3))
+    D[1, 1] = -0.4
+    comp = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((3, 0)), D)
+    f = np.zeros((1, n, 3))
+    f[0, :, 1] = rng.normal(size=n)
+    kw = dict(compensator=comp, enable_index=0, seed_seq=[np.random.SeedSequence(3)],
+              record=["accel_3_m_s2", "f_comp_3_n"], ramp_s=0.001)
+    out = simulate_batch(P, Q[None, None], Z[None], Z[None], f, accel_ref_3=y_ref, **kw)
+    y = out["accel_3_m_s2"][0]
+    np.testing.assert_allclose(out["f_comp_3_n"][0, :, 1], -0.4 * (y[:, 1] - y_ref[0, :, 1]),
+                               rtol=0, atol=1e-13)
+    assert np.all(out["f_comp_3_n"][0, :, [0, 2]] == 0.0)
+    # no reference is a zero reference, bit for bit
+    a = simulate_batch(P, Q[None, None], Z[None], Z[None], f, **kw)
+    b = simulate_batch(P, Q[None, None], Z[None], Z[None], f, accel_ref_3=np.zeros((1, 1, 3)),
+                       **kw)
+    assert np.array_equal(a["accel_3_m_s2"], b["accel_3_m_s2"])
+    np.testing.assert_allclose(a["f_comp_3_n"][0, :, 1], -0.4 * a["accel_3_m_s2"][0, :, 1],
+                               rtol=0, atol=1e-13)
+    with pytest.raises(ValueError, match="accel_ref_3"):
+        simulate_batch(P, Q[None, None], Z[None], Z[None], f, accel_ref_3=np.zeros((1, 7, 3)),
+                       **kw)

@@ -111,3 +111,33 @@ def test_options_defaults_and_unknown_keys():
         validate_options({"validate": {"pm_min_deg": "30"}})
     with pytest.raises(ValueError, match="task_profile"):
         validate_options({"validate": {"task_profile": "bang"}})
+    assert o.compensator_input == "accel"
+    with pytest.raises(ValueError, match="compensator_input"):
+        validate_options({"validate": {"compensator_input": "error"}})
+
+
+def test_expected_accelerometer_output_matches_the_simulated_sensor_below_the_modes():
+    # slow smooth motion of the twin without cross-talk and noise: below 10 Hz (no link
+    # vibration) the simulated accelerometer and the expected output of the reference agree
+    from scipy.signal import butter, sosfiltfilt
+
+    from rrrvib.sim.simulate import simulate
+    from rrrvib.validate.experiments import expected_accel_3
+
+    P = TwinParams().replace(sensor={"crosstalk": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0),
+                                                   (0.0, 0.0, 1.0))})
+    _, q, qd, qdd = point_to_point([0.2, 0.6, -1.2], [0.5, 0.9, -0.6], hold_s=0.3, move_s=1.0,
+                                   duration_s=2.0, fs_hz=1000.0, profile="quintic")
+    y = simulate(P, q, qd, qdd, np.zeros_like(q), seed_seq=0, sensor_noise=False,
+                 record=["accel_3_m_s2"])["accel_3_m_s2"]
+    e = expected_accel_3(q, qd, qdd, P)
+    assert np.all(e[0] == 0.0)
+    sos = butter(2, 10.0, fs=1000.0, output="sos")
+    low = sosfiltfilt(sos, y - e, axis=0)
+    scale = np.sqrt(np.mean(sosfiltfilt(sos, y, axis=0) ** 2, axis=0))
+    assert np.all(scale > 0.2)  # the motion is seen on every axis (gravity included)
+    assert np.all(np.sqrt(np.mean(low ** 2, axis=0)) < 0.03 * scale)
+    # leaving gravity out would not match: the sensor rotates in the gravity field
+    a3 = reference_tip_accel_3(q, qd, qdd, P)
+    off = sosfiltfilt(sos, y - (a3 - a3[0]), axis=0)
+    assert np.max(np.sqrt(np.mean(off ** 2, axis=0)) / scale) > 0.1

@@ -7,8 +7,10 @@ One control period ``k`` (sample time ``t_k = k T``):
    torque held over the previous period;
 2. observer ``xhat_k = A_obs xhat_{k-1} + L q_enc`` per joint (gives ``qd_hat``, ``qdd_hat``);
 3. motion controller eq. (5) ``tau_q``;
-4. compensator ``u_k = C x_c + D y_k``, ``x_c <- A x_c + B y_k`` (off before ``enable``; state
-   reset to zero at ``enable``, output ramped in linearly over ``n_ramp`` samples);
+4. compensator ``u_k = C x_c + D v_k``, ``x_c <- A x_c + B v_k`` on ``v_k = y_k - y_ref,k``
+   (``y_ref`` the expected accelerometer output of the reference motion, zero by default; off
+   before ``enable``; state reset to zero at ``enable``, output ramped in linearly over
+   ``n_ramp`` samples);
 5. ``tau_cmd = tau_q + J_up^T(q_enc) 0_3R(q_enc) (f_ext_k + u_k)`` (eqs. 7, 8, 10), saturated
    at the torque limits;
 6. fixed-step RK4 of the 7-DOF robot over ``[t_k, t_{k+1}]`` with ``tau`` held (ZOH) in
@@ -77,8 +79,8 @@ def free_response_nb(x0, p, h, n_steps, n_every):
 
 @njit(cache=True)
 def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, noise,
-             q_ref, qd_ref, qdd_ref, f_ext, Ac, Bc, Cc, Dc, enable, n_ramp, x0, tau0, n_sub, dt,
-             rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc, o_tip, o_modal, viol):
+             q_ref, qd_ref, qdd_ref, f_ext, y_ref, Ac, Bc, Cc, Dc, enable, n_ramp, x0, tau0, n_sub,
+             dt, rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc, o_tip, o_modal, viol):
     n = f_ext.shape[1]
     n_ref = q_ref.shape[1]
     nc = Ac.shape[0]
@@ -105,6 +107,8 @@ def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, 
     xc = np.zeros(nc)
     xc_new = np.zeros(nc)
     uc = np.zeros(3)
+    yc = np.empty(3)
+    n_yref = y_ref.shape[1]
     Hs, hs, vs, zs, zds, Ms, bs, frs = (np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(7),
                                         np.empty(7), np.empty((7, 7)), np.empty(7), np.empty(3))
     Js = np.empty((3, 3))
@@ -148,6 +152,9 @@ def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, 
                               kp, kd, pm, tq, Hs, hs, vs, zs, zds, Ms, bs, frs)
         # 4. compensator (bumpless enable)
         if k >= enable[r]:
+            ky = k if k < n_yref else n_yref - 1
+            for j in range(3):
+                yc[j] = yacc[j] - y_ref[r, ky, j]
             if k == enable[r]:
                 for i in range(nc):
                     xc[i] = 0.0
@@ -159,7 +166,7 @@ def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, 
                 for j in range(nc):
                     acc += Cc[i, j] * xc[j]
                 for j in range(3):
-                    acc += Dc[i, j] * yacc[j]
+                    acc += Dc[i, j] * yc[j]
                 uc[i] = acc
                 fc[i] = ramp * acc
             for i in range(nc):
@@ -167,7 +174,7 @@ def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, 
                 for j in range(nc):
                     acc += Ac[i, j] * xc[j]
                 for j in range(3):
-                    acc += Bc[i, j] * yacc[j]
+                    acc += Bc[i, j] * yc[j]
                 xc_new[i] = acc
             for i in range(nc):
                 xc[i] = xc_new[i]
@@ -238,13 +245,13 @@ def _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, 
 
 @njit(parallel=True, cache=True)
 def simulate_kernel(p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, noise,
-                    q_ref, qd_ref, qdd_ref, f_ext, Ac, Bc, Cc, Dc, enable, n_ramp, x0, tau0,
-                    n_sub, dt, rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc, o_tip,
-                    o_modal, viol):
+                    q_ref, qd_ref, qdd_ref, f_ext, y_ref, Ac, Bc, Cc, Dc, enable, n_ramp, x0,
+                    tau0, n_sub, dt, rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc,
+                    o_tip, o_modal, viol):
     """Simulate ``f_ext.shape[0]`` independent runs of the composed loop (see module doc)."""
     n_runs = f_ext.shape[0]
     for r in prange(n_runs):
         _run_one(r, p, pm, kp, kd, tlim, enc_step, A_obs, L_obs, hp_a, hp_b, xtalk, noise,
-                 q_ref, qd_ref, qdd_ref, f_ext, Ac, Bc, Cc, Dc, enable, n_ramp, x0, tau0, n_sub,
-                 dt, rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc, o_tip, o_modal,
-                 viol)
+                 q_ref, qd_ref, qdd_ref, f_ext, y_ref, Ac, Bc, Cc, Dc, enable, n_ramp, x0, tau0,
+                 n_sub, dt, rec0, o_q, o_enc, o_qd, o_qdd, o_acc, o_tau, o_cmd, o_fc, o_tip,
+                 o_modal, viol)

@@ -79,7 +79,8 @@ def compensator_matrices(compensator):
 
 def simulate_batch(params: TwinParams, q_ref, qd_ref, qdd_ref, f_ext_3, *, compensator=None,
                    enable_index=None, seed_seq=None, record=None, record_start: int = 0,
-                   ramp_s: float = 0.005, sensor_noise: bool = True, x0=None) -> dict:
+                   ramp_s: float = 0.005, sensor_noise: bool = True, x0=None,
+                   accel_ref_3=None) -> dict:
     """Simulate independent runs of the composed loop at the control rate.
 
     Parameters
@@ -104,6 +105,10 @@ def simulate_batch(params: TwinParams, q_ref, qd_ref, qdd_ref, f_ext_3, *, compe
         First sample recorded (earlier samples are a discarded warm-up).
     sensor_noise : bool
         Add the accelerometer noise (off gives the noise-free sensor).
+    accel_ref_3 : array_like (n_runs, n_samples or 1, 3), optional
+        Expected accelerometer output of the reference motion [m/s^2], subtracted from the
+        measured output at the compensator's input (``v = y - accel_ref_3``), so that the
+        compensator acts on the deviation from the commanded motion only; default zero.
     x0 : array_like (n_runs, 14), optional
         Initial robot state ``(zeta, zeta_d)``; default the static equilibrium at ``q_ref[:, 0]``
         with ``qd = qd_ref[:, 0]``.
@@ -123,6 +128,10 @@ def simulate_batch(params: TwinParams, q_ref, qd_ref, qdd_ref, f_ext_3, *, compe
     q_ref = _as_runs(q_ref, "q_ref", n_runs, n, allow_short=True)
     qd_ref = _as_runs(qd_ref, "qd_ref", n_runs, n, allow_short=True)
     qdd_ref = _as_runs(qdd_ref, "qdd_ref", n_runs, n, allow_short=True)
+    if accel_ref_3 is None:
+        y_ref = np.zeros((n_runs, 1, 3))
+    else:
+        y_ref = _as_runs(accel_ref_3, "accel_ref_3", n_runs, n, allow_short=True)
     if not 0 <= record_start < n:
         raise ValueError(f"record_start must be in [0, {n}), got {record_start}")
     record = list(CHANNELS) if record is None else list(record)
@@ -172,7 +181,7 @@ def simulate_batch(params: TwinParams, q_ref, qd_ref, qdd_ref, f_ext_3, *, compe
     viol = np.zeros(n_runs, dtype=np.int64)
     simulate_kernel(p, pm, c.kp, c.kd, np.asarray(params.robot.torque_limit_nm, dtype=float),
                     params.encoder_step_rad, A_obs, L_obs, hp_a, hp_b, xtalk, noise,
-                    q_ref, qd_ref, qdd_ref, f_ext, A, B, C, D, enable, n_ramp, x0, tau0,
+                    q_ref, qd_ref, qdd_ref, f_ext, y_ref, A, B, C, D, enable, n_ramp, x0, tau0,
                     int(c.substeps), dt, int(record_start), outs["q_rad"], outs["encoder_rad"],
                     outs["qd_hat_rad_s"], outs["qdd_hat_rad_s2"], outs["accel_3_m_s2"],
                     outs["tau_nm"], outs["tau_cmd_nm"], outs["f_comp_3_n"], outs["p_tip_0_m"],

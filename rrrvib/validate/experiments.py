@@ -112,6 +112,29 @@ def psd_peak_reduction(freq_hz, psd_off, psd_on, mode_hz, halfband_hz) -> dict:
             "psd_on_db": float(10.0 * np.log10(psd_on[k]))}
 
 
+def expected_accel_3(q, qd, qdd, params) -> np.ndarray:
+    """Accelerometer output (n, 3) [m/s^2] expected for the rigid reference motion.
+
+    The specific force of the reference tip in frame 3, eq. (9) minus gravity
+    (``0_3R(q_r)^T (p_dd_r - g)``), through the sensor's high-pass (its nominal model,
+    :func:`rrrvib.robot.sensors.highpass_coefficients`, started in steady state); the
+    cross-talk, the noise and the link's elastic motion are what it leaves out.
+    """
+    from scipy.signal import lfilter
+
+    from ..robot.kinematics import rotation_03
+    from ..robot.sensors import highpass_coefficients
+
+    a3 = reference_tip_accel_3(q, qd, qdd, params)
+    g0 = np.array([0.0, 0.0, -params.robot.gravity_m_s2])
+    q = np.asarray(q, float)
+    sf = np.array([a3[k] - rotation_03(q[k], params).T @ g0 for k in range(q.shape[0])])
+    a, b = highpass_coefficients(params.controller.fs_hz, params.sensor.highpass_hz)
+    # y_k = b (u_k - u_{k-1}) + a y_{k-1}; steady state at the first sample: y = 0
+    y = lfilter([b, -b], [1.0, -a], sf - sf[:1], axis=0)
+    return y
+
+
 def rms(x, axis=0):
     """Root mean square (of the Euclidean norm for a trailing vector dimension)."""
     x = np.asarray(x, float)
@@ -125,6 +148,13 @@ def _seeds(seed: int, tag: int, n_runs: int, same: bool):
     if same:
         return [base] * n_runs
     return base.spawn(n_runs)
+
+
+def _compensator_reference(q, qd, qdd, params, opts, n_runs):
+    """What :func:`simulate_batch` subtracts at the compensator's input (None: nothing)."""
+    if getattr(opts, "compensator_input", "accel") != "deviation":
+        return None
+    return np.broadcast_to(expected_accel_3(q, qd, qdd, params), (n_runs,) + np.shape(q))
 
 
 _RECORD = ["q_rad", "encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2", "accel_3_m_s2", "tau_nm",
@@ -168,7 +198,8 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
     enable = [n, int(round(opts.task_enable_s * fs))]
     sim = simulate_batch(params, *refs, np.zeros((2, n, 3)), compensator=compensator,
                          enable_index=enable, seed_seq=_seeds(seed, tag, 2, same=True),
-                         record=_RECORD)
+                         record=_RECORD, accel_ref_3=_compensator_reference(q, qd, qdd, params,
+                                                                            opts, 2))
     out = {"t_s": t, "q_ref_rad": q, "qd_ref_rad_s": qd, "qdd_ref_rad_s2": qdd,
            "accel_ref_3_m_s2": reference_tip_accel_3(q, qd, qdd, params),
            "enable_s": float(enable[1] / fs)}
@@ -230,7 +261,8 @@ def run_letters(params, opts, compensator, *, seed: int, tag: int = 3) -> dict:
     refs = [np.broadcast_to(a, (2, n, 3)) for a in (q, qd, qdd)]
     sim = simulate_batch(params, *refs, np.zeros((2, n, 3)), compensator=compensator,
                          enable_index=[k_on, n], seed_seq=_seeds(seed, tag, 2, same=True),
-                         record=_RECORD)
+                         record=_RECORD, accel_ref_3=_compensator_reference(q, qd, qdd, params,
+                                                                            opts, 2))
     out = {"t_s": t, "p_ref_0_m": path["p_ref_0"], "pd_ref_0_m_s": path["pd_ref_0"],
            "pdd_ref_0_m_s2": path["pdd_ref_0"], "char_index": path["char_index"],
            "char_span_s": spans, "q_ref_rad": q, "qd_ref_rad_s": qd, "qdd_ref_rad_s2": qdd,

@@ -38,6 +38,9 @@ DEFAULTS: dict = {
     "psd_nperseg": 1024,             # Welch segment of the PSDs [samples]
     "psd_halfband_hz": 4.0,          # the mode's PSD peak is sought in mode_hz +- this [Hz]
     "psd_reduction_min_db": 20.0,    # required reduction of the y3 PSD peak [dB]
+    # compensator input in the motion experiments: "accel" (the accelerometer output) or
+    # "deviation" (the output minus the one expected for the reference motion, eq. 9)
+    "compensator_input": "accel",
     # --- letters (Figs. 13-16) --------------------------------------------------------------
     "letters_text": "tue",
     "letters_origin_m": [0.45, 0.35, 0.55],  # lower-left corner of the text, frame 0 [m]
@@ -84,6 +87,7 @@ class ValidateOptions:
     psd_nperseg: int
     psd_halfband_hz: float
     psd_reduction_min_db: float
+    compensator_input: str
     letters_text: str
     letters_origin_m: tuple
     letters_height_m: float
@@ -164,6 +168,9 @@ def validate_options(cfg: dict) -> ValidateOptions:
         if values[key] not in _PROFILES:
             raise ConfigError(f"[validate] {key} must be one of {', '.join(_PROFILES)}, "
                              f"got {values[key]!r}")
+    if values["compensator_input"] not in ("accel", "deviation"):
+        raise ConfigError("[validate] compensator_input must be \"accel\" or \"deviation\", "
+                         f"got {values['compensator_input']!r}")
     if not 0.0 <= values["coherence_min"] <= 1.0:
         raise ConfigError(f"[validate] coherence_min must be in [0, 1], got {values['coherence_min']}")
     lo, hi = values["judge_band_hz"]
