@@ -111,7 +111,7 @@ def test_options_defaults_and_unknown_keys():
         validate_options({"validate": {"pm_min_deg": "30"}})
     with pytest.raises(ValueError, match="task_profile"):
         validate_options({"validate": {"task_profile": "bang"}})
-    assert o.compensator_input == "accel"
+    assert o.compensator_input == "deviation"
     with pytest.raises(ValueError, match="compensator_input"):
         validate_options({"validate": {"compensator_input": "error"}})
 

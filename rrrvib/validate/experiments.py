@@ -152,7 +152,7 @@ def _seeds(seed: int, tag: int, n_runs: int, same: bool):
 
 def _compensator_reference(q, qd, qdd, params, opts, n_runs):
     """What :func:`simulate_batch` subtracts at the compensator's input (None: nothing)."""
-    if getattr(opts, "compensator_input", "accel") != "deviation":
+    if opts.compensator_input != "deviation":
         return None
     return np.broadcast_to(expected_accel_3(q, qd, qdd, params), (n_runs,) + np.shape(q))
 

@@ -38,9 +38,9 @@ DEFAULTS: dict = {
     "psd_nperseg": 1024,             # Welch segment of the PSDs [samples]
     "psd_halfband_hz": 4.0,          # the mode's PSD peak is sought in mode_hz +- this [Hz]
     "psd_reduction_min_db": 20.0,    # required reduction of the y3 PSD peak [dB]
-    # compensator input in the motion experiments: "accel" (the accelerometer output) or
-    # "deviation" (the output minus the one expected for the reference motion, eq. 9)
-    "compensator_input": "accel",
+    # compensator input in the motion experiments: "deviation" (the accelerometer output minus
+    # the one expected for the reference motion, eq. 9) or "accel" (the accelerometer output)
+    "compensator_input": "deviation",
     # --- letters (Figs. 13-16) --------------------------------------------------------------
     "letters_text": "tue",
     "letters_origin_m": [0.45, 0.35, 0.55],  # lower-left corner of the text, frame 0 [m]

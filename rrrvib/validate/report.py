@@ -331,10 +331,17 @@ def format_table(summary: dict) -> str:
                f"{_fmt(summary.get('psd_peak_reduction_db_kd3'))} dB); target >= "
                f"{_fmt(o.get('psd_reduction_min_db'))} dB")
     b, a = summary.get("letters_rms_error_before_m"), summary.get("letters_rms_error_after_m")
-    out.append(f"letters RMS error: before {_fmt(None if b is None else 1e3 * b, '.3f')} mm, "
-               f"after {_fmt(None if a is None else 1e3 * a, '.3f')} mm (ratio "
-               f"{_fmt(summary.get('letters_rms_error_ratio'), '.2f')}, target >= "
-               f"{_fmt(o.get('letters_error_ratio_min'), '.1f')})")
+    line = (f"letters RMS error: before {_fmt(None if b is None else 1e3 * b, '.3f')} mm, "
+            f"after {_fmt(None if a is None else 1e3 * a, '.3f')} mm")
+    vb, va, vo = (summary.get(f"letters_rms_vibration_error_{k}_m")
+                  for k in ("before", "after", "after_uncompensated"))
+    if vb is not None and va is not None:
+        lo, hi = o.get("letters_error_band_hz", (None, None))
+        line += (f"; {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz part: before {_fmt(1e6 * vb, '.1f')} um, "
+                 f"after {_fmt(1e6 * va, '.1f')} um"
+                 + ("" if vo is None else f" (uncompensated, same window: {_fmt(1e6 * vo, '.1f')} um)"))
+    out.append(line + f"; ratio {_fmt(summary.get('letters_rms_error_ratio'), '.2f')}, target >= "
+               f"{_fmt(o.get('letters_error_ratio_min'), '.1f')}")
     out.append(f"torque-limit violations: {summary.get('torque_limit_violations')}")
     out.append(verdict_line(summary))
     return "\n".join(out)
