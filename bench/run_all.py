@@ -54,6 +54,31 @@ def machine() -> dict:
             "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
 
 
+def reference_workload() -> dict:
+    """Machine-speed references measured in the same run (the machine's speed drifts by up to
+    2x between runs): ``import control`` in a fresh process (most of a short stage's wall
+    time is imports) and a Cholesky factorisation of a 601 x 601 matrix (the Schur complement
+    of the default design plant's LMIs), single-threaded BLAS as in the stages; medians of 5."""
+    import numpy as np
+
+    imports = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import control"], check=True)
+        imports.append(time.perf_counter() - t0)
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((601, 601))
+    a = a @ a.T + 601.0 * np.eye(601)
+    chol = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(20):
+            np.linalg.cholesky(a)
+        chol.append((time.perf_counter() - t0) / 20)
+    return {"import_control_s": float(np.median(imports)),
+            "cholesky_601_ms": 1e3 * float(np.median(chol))}
+
+
 def time_process(argv: list[str]) -> dict:
     """Run ``argv``; wall time [s], peak RSS [MB], exit status."""
     t0 = time.perf_counter()
@@ -98,7 +123,13 @@ def markdown(results: dict) -> str:
     m = results["machine"]
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
              f"load {m['load_avg_1min_at_start']:.2f} at start, "
-             f"OPENBLAS_NUM_THREADS={m['openblas_num_threads']}", "",
+             f"OPENBLAS_NUM_THREADS={m['openblas_num_threads']}"]
+    for when in ("start", "end"):
+        ref = results.get(f"reference_{when}")
+        if ref:
+            lines.append(f"Reference at the {when}: `import control` {ref['import_control_s']:.2f} s, "
+                         f"Cholesky 601 x 601 {ref['cholesky_601_ms']:.2f} ms")
+    lines += ["",
              "| stage | wall [s] | target [s] | CPU [s] | peak RSS [MB] |",
              "|---|---:|---:|---:|---:|"]
     for name, r in results["stages"].items():
@@ -126,7 +157,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(HERE / "results.json"))
     args = ap.parse_args(argv)
     results = {"machine": machine(), "config": args.config,
-               "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+               "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+               "reference_start": reference_workload()}
     run_dir = HERE / "_run"
     print("stages:", file=sys.stderr)
     results["stages"] = run_stages(args.config, run_dir, max(1, args.repeat))
@@ -141,6 +173,7 @@ def main(argv=None) -> int:
         from bench_hinfsyn import run as run_hinfsyn
 
         results["hinfsyn"] = run_hinfsyn(clarabel=True)
+    results["reference_end"] = reference_workload()
     Path(args.out).write_text(json.dumps(results, indent=1, default=float) + "\n")
     print(markdown(results))
     shutil.rmtree(run_dir, ignore_errors=True)
