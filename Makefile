@@ -29,7 +29,7 @@ $(INSTALLED): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	@# byte-compile the editable source once (environments with PYTHONDONTWRITEBYTECODE
 	@# would otherwise compile it on every command)
-	$(BIN)/python -m compileall -q rrrvib > /dev/null
+	$(BIN)/python -m compileall -q rrrvib
 	@touch $@
 
 install: $(INSTALLED)

@@ -161,3 +161,35 @@ def test_reliable_mask_limits_what_is_judged():
     exact = -20 * np.log10(abs(1 + k / (2j * np.pi * f0 * (2j * np.pi * f0 + 1))))
     assert s0 == pytest.approx(exact, abs=1e-4)
     assert np.isnan(loop_margins(L, f, reliable=np.zeros(f.size, bool)).s_max_db)
+
+
+def test_reliable_mask_on_phase_crossings():
+    # L = k / (s (s + 1) (s + 2)): phase crossover at w = sqrt(2), |L| = k / 6 there
+    k = 2.0
+    f = np.geomspace(1e-3, 10, 6001)
+    s = 2j * np.pi * f
+    L = k / (s * (s + 1) * (s + 2))
+    full = loop_margins(L, f)
+    assert full.gm_db == pytest.approx(20 * np.log10(6 / k), abs=1e-3)
+    assert full.gm_freq_hz == pytest.approx(np.sqrt(2) / (2 * np.pi), rel=1e-4)
+    ok = np.ones(f.size, bool)
+    ok[np.argmin(np.abs(f - np.sqrt(2) / (2 * np.pi)))] = False
+    m = loop_margins(L, f, reliable=ok)
+    assert np.isnan(m.gm_db)                 # crossed, but not between reliable lines
+    assert m.pm_deg == pytest.approx(full.pm_deg, abs=1e-9)
+    with pytest.raises(ValueError, match="reliable"):
+        loop_margins(ct.tf([k], [1, 3, 2, 0]), f, reliable=ok)
+
+
+def test_a_loop_exactly_zero_at_dc_keeps_its_crossings():
+    # L(0) = 0 (a band-pass in the loop) must not hide the failing crossing beside it
+    f = np.array([0.0, 1.0, 2.0, 3.0])
+    L = np.array([0.0, -2 + 0.1j, -0.5 + 0.1j, -0.1])
+    m = loop_margins(L, f)
+    assert np.all(np.isfinite(m.phase_margins_deg)) and m.phase_margins_deg.size == 2
+    # the failing one, between 1 and 2 Hz: log|L| and arg L interpolated linearly
+    lg = np.log(np.abs(L[1:3]))
+    t = lg[0] / (lg[0] - lg[1])
+    arg = np.angle(L[1]) + t * np.angle(L[2] / L[1])
+    assert abs(m.pm_deg) == pytest.approx(180 - np.degrees(arg), abs=1e-9)
+    assert abs(m.pm_deg) < 30.0

@@ -149,3 +149,7 @@ def test_compensator_acts_on_the_accelerometer_minus_the_given_reference():
     with pytest.raises(ValueError, match="accel_ref_3"):
         simulate_batch(P, Q[None, None], Z[None], Z[None], f, accel_ref_3=np.zeros((1, 7, 3)),
                        **kw)
+    # the one-run form takes an (n, 3) reference
+    kw1 = dict(kw, seed_seq=np.random.SeedSequence(3))
+    one = simulate(P, Q[None], Z, Z, f[0], accel_ref_3=y_ref[0], **kw1)
+    assert np.array_equal(one["f_comp_3_n"], out["f_comp_3_n"][0])

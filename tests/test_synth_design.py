@@ -150,13 +150,32 @@ def test_robustness_weight_bounds_the_identified_weight_with_fewer_states():
                                0.5 * abs(W_m(2j * np.pi * 28.0)), rtol=1e-12)
     W_t = robustness_weight(W_m, 1.0, 2, band_hz=(1.0, 490.0))
     assert ct.ss(W_t).nstates <= 2 < ct.ss(W_m).nstates
-    f = np.geomspace(1.0, 490.0, 7919)          # not the grid of the fit
+    f = np.geomspace(1.0, 490.0, 79193)         # not the grid of the fit
     ratio = np.abs(W_t(2j * np.pi * f)) / np.abs(W_m(2j * np.pi * f))
-    assert ratio.min() > 1.0 - 1e-4
+    assert ratio.min() > 1.0 - 1e-6
+    # discretised by Tustin at 1 kHz (prewarped at 28 Hz), it bounds W_m up to Nyquist
+    from rrrvib.synth.design import _prewarp_alpha
+    from rrrvib.synth.verify import bilinear_c2d
+    alpha = _prewarp_alpha(28.0, 1e-3)
+    W_d = bilinear_c2d(ct.ss(robustness_weight(W_m, 1.0, 2, (1.0, 499.5), (alpha, 1e-3))),
+                       alpha, 1e-3)
+    f = np.geomspace(1.0, 499.5, 79193)
+    ratio = np.abs(W_d(np.exp(2j * np.pi * f * 1e-3))) / np.abs(W_m(2j * np.pi * f))
+    assert ratio.min() > 1.0 - 1e-6
+    # no reduction to gain: a weight of at most `order` states is used as it is
+    W_1 = ct.tf([0.2, 2.0], [0.001, 1.0])
+    W_1t = robustness_weight(W_1, 0.5, 2)
+    assert ct.ss(W_1t).nstates == 1
+    np.testing.assert_allclose(np.abs(W_1t(2j * np.pi * f[::97])),
+                               0.5 * np.abs(W_1(2j * np.pi * f[::97])), rtol=1e-12)
     with pytest.raises(ValueError, match="order"):
         robustness_weight(W_m, 1.0, -1)
+    with pytest.raises(ValueError, match="order"):
+        robustness_weight(W_m, 1.0, True)
     with pytest.raises(ConfigError, match="wt_order"):
         synth_config({"wt_order": -2})
+    with pytest.raises(ConfigError, match="wt_order"):
+        synth_config({"wt_order": True})
 
 
 def test_design_plant_order_drops_with_the_low_order_weight():

@@ -79,16 +79,18 @@ def test_margins_on_points_agree_with_the_refined_model_margins():
     from rrrvib.synth import margins
 
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")
-    K = velocity_feedback(-20.0)
-    f, L = parametric_loop(P_d, K, FS, n_points=20000)
-    mine = loop_margins(f, L)
-    ref = margins.loop_margins(ct.ss(-1.0 * (P_d * K)), np.geomspace(0.05, 499.9, 20000))
-    if np.isfinite(ref.pm_deg):
-        assert mine["pm_deg"] == pytest.approx(abs(ref.pm_deg), abs=0.05)
-    else:
-        assert not np.isfinite(mine["pm_deg"])
-    assert mine["gm_db"] == pytest.approx(ref.gm_db, abs=0.05)
-    assert mine["s_max_db"] == pytest.approx(ref.s_max_db, abs=0.05)
+    for c, pm_ref in ((-20.0, None), (-400.0, 56.887), (-800.0, 28.109)):
+        K = velocity_feedback(c)
+        f, L = parametric_loop(P_d, K, FS, n_points=20000)
+        mine = loop_margins(f, L)
+        ref = margins.loop_margins(ct.ss(-1.0 * (P_d * K)), np.geomspace(0.05, 499.9, 20000))
+        if pm_ref is None:                       # |L| < 1 everywhere: no gain crossover
+            assert np.isinf(ref.pm_deg) and np.isinf(mine["pm_deg"])
+        else:
+            assert abs(ref.pm_deg) == pytest.approx(pm_ref, abs=1e-3)
+            assert mine["pm_deg"] == pytest.approx(abs(ref.pm_deg), abs=0.05)
+        assert mine["gm_db"] == pytest.approx(ref.gm_db, abs=0.05)
+        assert mine["s_max_db"] == pytest.approx(ref.s_max_db, abs=0.05)
 
 
 def test_phase_margin_of_a_known_loop():

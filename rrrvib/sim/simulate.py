@@ -203,11 +203,11 @@ def simulate(params: TwinParams, q_ref, qd_ref, qdd_ref, f_ext_3, **kwargs) -> d
     ss = kwargs.pop("seed_seq", None)
     if isinstance(ss, np.random.SeedSequence):
         ss = [ss]
-    if "x0" in kwargs and kwargs["x0"] is not None:
-        kwargs["x0"] = np.asarray(kwargs["x0"], dtype=float)[None]
+    for key in ("x0", "accel_ref_3"):
+        if kwargs.get(key) is not None:
+            kwargs[key] = np.asarray(kwargs[key], dtype=float)[None]
     out = simulate_batch(params, *arrs, seed_seq=ss, **kwargs)
     for k, v in list(out.items()):
         if isinstance(v, np.ndarray) and v.ndim == 3:
             out[k] = v[0]
-    out["torque_limit_violations_per_run"] = out["torque_limit_violations_per_run"]
     return out

@@ -90,7 +90,8 @@ def synth_config(cfg_synth: dict | None) -> dict:
               "wu_high_hz", "wt_scale"):
         if not isinstance(out[k], (int, float)) or out[k] < 0:
             raise ConfigError(f"[synth] {k}: expected a non-negative number, got {out[k]!r}")
-    if not isinstance(out["wt_order"], int) or out["wt_order"] < 0:
+    if isinstance(out["wt_order"], bool) or not isinstance(out["wt_order"], int) \
+            or out["wt_order"] < 0:
         raise ConfigError(f"[synth] wt_order: expected a non-negative integer, "
                           f"got {out['wt_order']!r}")
     return out
@@ -286,13 +287,15 @@ def weight_center_hz(cfg, mode_hz, G_set=None) -> float:
     return float(0.5 * (min(modes) + max(modes)))
 
 
-def _weights(cfg, mode_hz, W_m, fs_hz):
+def _weights(cfg, mode_hz, W_m, fs_hz, tustin=None):
     W_p = performance_weight(mode_hz, cfg["s_peak_db"], cfg["s_max_db"], cfg["wp_rel_width"])
     W_u = control_weight(cfg["wu_band_db"], cfg["wu_low_hz"], cfg["wu_low_db"],
                          cfg["wu_high_hz"], cfg["wu_high_db"],
                          order_low=int(cfg["wu_order_low"]), order_high=int(cfg["wu_order_high"]))
+    # the RS check judges |W_m T| up to Nyquist: bound W_m where the discrete W_t acts
+    hi = 0.4995 if tustin is not None else 0.49
     W_t = robustness_weight(W_m, cfg["wt_scale"], cfg["wt_order"],
-                            band_hz=(1.0, 0.49 * float(fs_hz)))
+                            band_hz=(1.0, hi * float(fs_hz)), tustin=tustin)
     return W_p, W_u, W_t
 
 
@@ -311,11 +314,13 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = N
     if not G_nom.isctime(strict=True):
         raise SynthesisError("ill_posed", "G_nom must be a continuous-time model")
     mode_hz, mode_zeta = mode_of(G_nom, cfg["mode_freq_hz"])
-    W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m, fs_hz)
+    alpha = _prewarp_alpha(mode_hz, dt)
+    W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m, fs_hz,
+                             (alpha, dt) if cfg["method"] == "discrete" else None)
     F_d = filter_ss(F_ba, dt)
     P_d = discretize_plant(G_nom, dt, int(cfg["delay_samples"]))
     if cfg["method"] == "discrete":
-        wd = [bilinear_c2d(ct.ss(W), _prewarp_alpha(mode_hz, dt), dt) for W in (W_p, W_u, W_t)]
+        wd = [bilinear_c2d(ct.ss(W), alpha, dt) for W in (W_p, W_u, W_t)]
         gp = mixed_sensitivity_plant(P_d, F_d, *wd, force_gain=cfg["force_gain"],
                                      noise_gain=cfg["noise_gain"])
     else:

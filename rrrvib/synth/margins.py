@@ -16,7 +16,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ..freqresp import freqresp_evaluator
 
 __all__ = ["LoopMargins", "loop_margins", "loop_points", "sensitivity_at_db", "encirclements",
-           "nyquist_winding", "nyquist_stable", "frequency_grid_hz"]
+           "nyquist_resolved", "nyquist_winding", "nyquist_stable", "frequency_grid_hz"]
 
 
 @dataclass(frozen=True)
@@ -102,6 +102,12 @@ def loop_points(P_points, freq_hz, K_impl) -> np.ndarray:
     return -np.asarray(P_points, complex) * _evaluator(ct.ss(K_impl))(freq_hz)
 
 
+def _logabs(x):
+    """``log |x|`` with ``|x| = 0`` read as the smallest positive float (a loop that is exactly 0,
+    e.g. at DC through a band-pass, stays comparable with its neighbours)."""
+    return np.log(np.maximum(np.abs(x), 1e-300))
+
+
 def _sign_changes(x):
     return np.nonzero(np.signbit(x[:-1]) != np.signbit(x[1:]))[0]
 
@@ -152,8 +158,10 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         Points that may be judged (e.g. coherent lines of a measured FRF inside the judged
         band): a crossing counts only when both points around it are reliable, the modulus
         margin and ``max |S|`` are taken over reliable points, and ``|S(s_at_hz)|`` needs both
-        neighbours reliable. The phase margin is ``nan`` when ``|L|`` crosses 1 only between
-        unreliable points (not judged), ``inf`` when it never does. Default: every point.
+        neighbours reliable. The phase (gain) margin is ``nan`` when ``|L|`` crosses 1 (``L``
+        crosses the negative real axis) only between unreliable points (not judged), ``inf``
+        when it never does. Only for frequency points (a parametric loop has no unreliable
+        frequencies). Default: every point.
 
     Returns
     -------
@@ -185,6 +193,8 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
             raise ValueError("loop_margins: L and freq_hz must have the same length")
     if f.size < 2 or np.any(np.diff(f) <= 0):
         raise ValueError("loop_margins: need at least two increasing frequencies")
+    if reliable is not None and evaluate is not None:
+        raise ValueError("loop_margins: reliable applies to frequency points, not to a model")
     ok = np.ones(f.shape, bool) if reliable is None else np.asarray(reliable, bool)
     if ok.shape != f.shape:
         raise ValueError("loop_margins: reliable must have one entry per frequency")
@@ -212,23 +222,23 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         if evaluate is not None:
             return complex(evaluate(fr))
         t = _fraction(f, i, fr)
-        mag = np.exp((1 - t) * np.log(abs(h[i])) + t * np.log(abs(h[i + 1])))
-        dph = np.angle(h[i + 1] / h[i])
+        mag = np.exp((1 - t) * _logabs(h[i]) + t * _logabs(h[i + 1]))
+        dph = np.angle(h[i + 1] * np.conj(h[i]))
         return complex(mag * np.exp(1j * (np.angle(h[i]) + t * dph)))
 
     # gain crossovers: log|L| = 0
-    with np.errstate(divide="ignore"):
-        logmag = np.log(np.abs(h))
+    logmag = _logabs(h)
     wc, pms = [], []
     gain_x = _sign_changes(logmag)
     for i in gain_x[pair_ok[gain_x]]:
-        fc = refine(lambda x: np.log(np.abs(x)), i)
+        fc = refine(_logabs, i)
         wc.append(fc)
         pms.append(np.remainder(np.angle(value_at(fc, i), deg=True), 360.0) - 180.0)
     # phase crossovers: Im L = 0 with Re L < 0
     w180, gms = [], []
-    for i in _sign_changes(h.imag):
-        if not pair_ok[i] or (h[i].real >= 0 and h[i + 1].real >= 0):
+    phase_x = [i for i in _sign_changes(h.imag) if h[i].real < 0 or h[i + 1].real < 0]
+    for i in phase_x:
+        if not pair_ok[i]:
             continue
         fp = refine(lambda x: np.imag(x), i)
         val = value_at(fp, i)
@@ -257,7 +267,7 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         j = int(np.argmin(np.abs(gms)))
         gm, fgm = float(gms[j]), float(w180[j])
     else:
-        gm, fgm = np.inf, np.nan
+        gm, fgm = (np.inf if not phase_x else np.nan), np.nan
     if s_at_hz is not None:
         if evaluate is not None:
             s_at = float(-20.0 * np.log10(abs(1.0 + complex(evaluate(s_at_hz)))))
@@ -321,6 +331,12 @@ def encirclements(one_plus_L) -> tuple[int, float, float]:
     return n, max_step, float(abs(half - n))
 
 
+def nyquist_resolved(max_step_rad: float, residual: float) -> bool:
+    """Whether :func:`encirclements` can be trusted: ``1 + L`` turns by less than 90 degrees
+    between points and the half-contour winding is within 0.1 of an integer."""
+    return bool(max_step_rad < np.pi / 2 and residual < 0.1)
+
+
 def nyquist_winding(L_points) -> int:
     """Counter-clockwise encirclements of ``-1`` by ``L`` over the whole frequency axis.
 
@@ -329,7 +345,7 @@ def nyquist_winding(L_points) -> int:
     L_points : array_like of complex
         ``L`` on an increasing frequency grid covering ``[0, Nyquist]`` (discrete) or
         ``[0, infinity)`` (continuous, ``L`` proper) closely enough that ``1 + L`` turns by
-        less than 90 degrees between neighbours. Negative frequencies are the complex
+        less than 90 degrees between neighbours (:func:`nyquist_resolved`). Negative frequencies are the complex
         conjugates (real systems); the ends are joined through the real values at DC and at
         Nyquist / infinity, so a grid starting slightly above DC or ending slightly below
         Nyquist is fine when ``L`` is nearly real there.
@@ -342,7 +358,7 @@ def nyquist_winding(L_points) -> int:
     Raises
     ------
     ValueError
-        When the grid is too coarse (a step of ``arg(1 + L)`` above 135 degrees) or ``1 + L``
+        When the grid is too coarse (not :func:`nyquist_resolved`) or ``1 + L``
         vanishes on the grid.
 
     Notes
@@ -355,8 +371,8 @@ def nyquist_winding(L_points) -> int:
     if np.any(np.abs(v) == 0):
         raise ValueError("nyquist_winding: 1 + L vanishes on the grid (closed-loop pole on the "
                          "stability boundary)")
-    n, step, _ = encirclements(v)
-    if step > 0.75 * np.pi:
+    n, step, resid = encirclements(v)
+    if not nyquist_resolved(step, resid):
         raise ValueError("nyquist_winding: frequency grid too coarse for 1 + L "
                          f"(a step of {np.degrees(step):.0f} deg)")
     return n

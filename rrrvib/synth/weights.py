@@ -122,24 +122,55 @@ def control_weight(band_db: float, low_hz: float, low_db: float, high_hz: float,
 
 
 def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
-                      band_hz: tuple[float, float] = (1.0, 490.0)) -> ct.TransferFunction:
+                      band_hz: tuple[float, float] = (1.0, 490.0),
+                      tustin: tuple[float, float] | None = None) -> ct.TransferFunction:
     """Weight ``W_t`` on the complementary sensitivity from the multiplicative bound ``W_m``.
 
     ``||W_m T||_inf < 1`` is the robust-stability condition for ``G = G_nom (1 + Delta W_m)``,
     ``||Delta||_inf <= 1``; ``scale`` (default 1) relaxes or tightens the weight used in
-    synthesis. With ``order > 0`` the weight is a low-order upper bound of ``|W_m|`` over
-    ``band_hz`` (``order`` real zero/pole pairs, fitted like the identified bound by
-    :func:`rrrvib.ident.uncertainty.bounding_weight`): every state of ``W_t`` is a state of
-    the generalized plant and of the full-order compensator, and ``|W_t| >= |W_m|`` keeps the
-    synthesis at least as conservative as with ``W_m`` itself.
+    synthesis. With ``order > 0`` (and fewer states than ``W_m``) the weight is a low-order
+    upper bound of ``|W_m|`` over ``band_hz`` (``order`` real zero/pole pairs, fitted like the
+    identified bound by :func:`rrrvib.ident.uncertainty.bounding_weight`, then raised by the
+    largest shortfall on a four times denser grid): every state of ``W_t`` is a state of the
+    generalized plant and of the full-order compensator. ``tustin = (alpha, dt)``: the weight
+    will be discretised by ``s = alpha (z - 1) / (z + 1)``; it is then fitted where each
+    frequency of ``band_hz`` lands, so that the discrete weight bounds ``|W_m|`` on the discrete
+    loop's frequencies.
     """
     W_m = ct.tf(W_m)
-    if int(order) != order or order < 0:
+    if isinstance(order, bool) or int(order) != order or order < 0:
         raise ValueError(f"order must be a non-negative integer, got {order!r}")
-    if order:
+    if order and int(order) < ct.ss(W_m).nstates:
         from ..ident.uncertainty import bounding_weight
 
-        f = np.geomspace(band_hz[0], band_hz[1], 2000)
-        mag = np.abs(W_m(2j * np.pi * f))
-        W_m = bounding_weight(f, mag, order=int(order), n_peaks=0)
+        lo, hi = band_hz
+        corners = np.abs(np.concatenate([W_m.poles(), W_m.zeros()])) / (2 * np.pi)
+        corners = corners[(corners > lo) & (corners < hi)]
+
+        def warped(f):
+            if tustin is None:
+                return f
+            alpha, dt = tustin
+            return alpha * np.tan(np.pi * f * dt) / (2 * np.pi)
+
+        f = np.unique(np.concatenate([np.geomspace(lo, hi, 2000), corners]))
+        W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=int(order), n_peaks=0)
+
+        def shortfall(f):
+            return np.abs(W_m(2j * np.pi * f)) / np.abs(W(2j * np.pi * warped(f)))
+
+        f4 = np.unique(np.concatenate([np.geomspace(lo, hi, 8000), corners]))
+        r = shortfall(f4)
+        # every local maximum of the shortfall, refined between the grid points around it
+        from scipy.optimize import minimize_scalar
+
+        peaks = np.flatnonzero((r >= np.roll(r, 1)) & (r >= np.roll(r, -1)))
+        worst = float(np.max(r))
+        for k in peaks:
+            # two points on either side: a corner may sit next to a grid point
+            a, b = f4[max(k - 2, 0)], f4[min(k + 2, f4.size - 1)]
+            res = minimize_scalar(lambda x: -float(shortfall(np.array([x]))[0]), bounds=(a, b),
+                                  method="bounded", options={"xatol": 1e-10 * b})
+            worst = max(worst, -float(res.fun))
+        W_m = W * max(1.0, worst)
     return ct.tf(scale * W_m)

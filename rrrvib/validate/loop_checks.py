@@ -18,7 +18,8 @@ import numpy as np
 import control as ct
 
 from ..freqresp import freqresp_points, is_discrete as _is_discrete, ss_matrices as _ss_mats
-from ..synth.margins import encirclements, loop_margins as _margins, loop_points, sensitivity_at_db
+from ..synth.margins import (encirclements, loop_margins as _margins, loop_points,
+                             nyquist_resolved, sensitivity_at_db)
 
 __all__ = ["freqresp_points", "open_loop_points", "encirclements", "nyquist_check",
            "loop_margins", "s_at_db", "judge_loop", "loop_grid_hz", "parametric_loop",
@@ -74,7 +75,7 @@ def nyquist_check(L, n_open_loop_unstable: int = 0) -> dict:
     """
     n, step, resid = encirclements(1.0 + np.asarray(L, complex))
     z = int(n_open_loop_unstable) - n
-    resolved = bool(step < np.pi / 2 and resid < 0.1)
+    resolved = nyquist_resolved(step, resid)
     return {"stable": bool(z == 0 and resolved), "encirclements": n,
             "n_closed_loop_unstable": z, "resolved": resolved,
             "max_step_deg": float(np.degrees(step))}
