@@ -154,6 +154,9 @@ def compare(new, old, path: str = "") -> list[str]:
     atol, rtol = _tolerance(path)
     if not isinstance(new, (int, float)) or isinstance(new, bool):
         return [f"{path}: {new!r} is not a number"]
+    if not (np.isfinite(new) and np.isfinite(old)):
+        same = (np.isnan(new) and np.isnan(old)) or new == old
+        return [] if same else [f"{path}: {new!r} != golden {old!r}"]
     if not abs(new - old) <= atol + rtol * abs(old):
         return [f"{path}: {new:.6g} differs from golden {old:.6g} (tolerance {atol:g} + {rtol:g} rel)"]
     return []

@@ -193,3 +193,15 @@ def test_a_loop_exactly_zero_at_dc_keeps_its_crossings():
     arg = np.angle(L[1]) + t * np.angle(L[2] / L[1])
     assert abs(m.pm_deg) == pytest.approx(180 - np.degrees(arg), abs=1e-9)
     assert abs(m.pm_deg) < 30.0
+
+
+def test_gain_margin_inf_when_l_only_crosses_the_positive_real_axis():
+    # every line reliable, Im L changes sign only where Re L > 0: no phase crossover (inf),
+    # not "not judged" (nan)
+    f = np.array([1.0, 2.0, 3.0, 4.0])
+    L = 0.1 * np.exp(1j * np.radians([100.0, -20.0, -30.0, -40.0]))
+    m = loop_margins(L, f)
+    assert np.isinf(m.gm_db) and m.gain_margins_db.size == 0
+    # the same sign change between unreliable lines (one end has Re L < 0): not judged
+    m = loop_margins(L, f, reliable=np.array([True, False, True, True]))
+    assert np.isnan(m.gm_db)

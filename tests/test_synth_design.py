@@ -172,6 +172,17 @@ def test_robustness_weight_bounds_the_identified_weight_with_fewer_states():
         robustness_weight(W_m, 1.0, -1)
     with pytest.raises(ValueError, match="order"):
         robustness_weight(W_m, 1.0, True)
+    # a 2-state W_m with order 2 is kept, yet still bounds W_m after the frequency warping
+    w0 = 2 * np.pi * 180.0
+    W_2 = ct.tf([0.1, 0.1 * 0.6 * w0, 0.1 * w0 ** 2], [1.0, 0.1 * w0, w0 ** 2])
+    W_d = bilinear_c2d(ct.ss(robustness_weight(W_2, 1.0, 2, (1.0, 499.5), (alpha, 1e-3))),
+                       alpha, 1e-3)
+    ratio = np.abs(W_d(np.exp(2j * np.pi * f * 1e-3))) / np.abs(W_2(2j * np.pi * f))
+    assert ratio.min() > 1.0 - 1e-6
+    with pytest.raises(ValueError, match="Nyquist"):
+        robustness_weight(W_m, 1.0, 2, (1.0, 500.0), (alpha, 1e-3))
+    with pytest.raises(ValueError, match="stable"):
+        robustness_weight(ct.tf([1.0, 1.0], [1.0, 0.0, w0 ** 2]), 1.0, 1)
     with pytest.raises(ConfigError, match="wt_order"):
         synth_config({"wt_order": -2})
     with pytest.raises(ConfigError, match="wt_order"):

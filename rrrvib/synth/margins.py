@@ -236,9 +236,12 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         pms.append(np.remainder(np.angle(value_at(fc, i), deg=True), 360.0) - 180.0)
     # phase crossovers: Im L = 0 with Re L < 0
     w180, gms = [], []
-    phase_x = [i for i in _sign_changes(h.imag) if h[i].real < 0 or h[i + 1].real < 0]
-    for i in phase_x:
+    phase_unjudged = False
+    for i in _sign_changes(h.imag):
+        if h[i].real >= 0 and h[i + 1].real >= 0:
+            continue
         if not pair_ok[i]:
+            phase_unjudged = True
             continue
         fp = refine(lambda x: np.imag(x), i)
         val = value_at(fp, i)
@@ -262,12 +265,12 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
         j = int(np.argmin(np.abs(pms)))
         pm, fpm = float(pms[j]), float(wc[j])
     else:
-        pm, fpm = (np.inf if gain_x.size == 0 else np.nan), np.nan
+        pm, fpm = (np.nan if np.any(~pair_ok[gain_x]) else np.inf), np.nan
     if gms.size:
         j = int(np.argmin(np.abs(gms)))
         gm, fgm = float(gms[j]), float(w180[j])
     else:
-        gm, fgm = (np.inf if not phase_x else np.nan), np.nan
+        gm, fgm = (np.nan if phase_unjudged else np.inf), np.nan
     if s_at_hz is not None:
         if evaluate is not None:
             s_at = float(-20.0 * np.log10(abs(1.0 + complex(evaluate(s_at_hz)))))

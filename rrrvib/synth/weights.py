@@ -128,8 +128,8 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
 
     ``||W_m T||_inf < 1`` is the robust-stability condition for ``G = G_nom (1 + Delta W_m)``,
     ``||Delta||_inf <= 1``; ``scale`` (default 1) relaxes or tightens the weight used in
-    synthesis. With ``order > 0`` (and fewer states than ``W_m``) the weight is a low-order
-    upper bound of ``|W_m|`` over ``band_hz`` (``order`` real zero/pole pairs, fitted like the
+    synthesis. With ``order > 0`` the weight is a low-order (``W_m`` itself if it has at most
+    ``order`` states) upper bound of ``|W_m|`` over ``band_hz`` (``order`` real zero/pole pairs, fitted like the
     identified bound by :func:`rrrvib.ident.uncertainty.bounding_weight`, then raised by the
     largest shortfall on a four times denser grid): every state of ``W_t`` is a state of the
     generalized plant and of the full-order compensator. ``tustin = (alpha, dt)``: the weight
@@ -140,10 +140,14 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
     W_m = ct.tf(W_m)
     if isinstance(order, bool) or int(order) != order or order < 0:
         raise ValueError(f"order must be a non-negative integer, got {order!r}")
-    if order and int(order) < ct.ss(W_m).nstates:
+    if order:
         from ..ident.uncertainty import bounding_weight
 
         lo, hi = band_hz
+        if tustin is not None and not hi < 0.5 / tustin[1]:
+            raise ValueError(f"band_hz must end below the Nyquist frequency {0.5 / tustin[1]:g} Hz")
+        if np.any(np.real(W_m.poles()) >= 0):
+            raise ValueError("W_m must be stable (every pole in the open left half-plane)")
         corners = np.abs(np.concatenate([W_m.poles(), W_m.zeros()])) / (2 * np.pi)
         corners = corners[(corners > lo) & (corners < hi)]
 
@@ -154,7 +158,11 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
             return alpha * np.tan(np.pi * f * dt) / (2 * np.pi)
 
         f = np.unique(np.concatenate([np.geomspace(lo, hi, 2000), corners]))
-        W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=int(order), n_peaks=0)
+        if int(order) < ct.ss(W_m).nstates:
+            W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=int(order),
+                                n_peaks=0)
+        else:
+            W = W_m      # small enough already; only the frequency warping is made up for
 
         def shortfall(f):
             return np.abs(W_m(2j * np.pi * f)) / np.abs(W(2j * np.pi * warped(f)))
