@@ -136,8 +136,8 @@ class _Projected:
 
         The part of ``L_X`` in ``X`` is ``Pm X Qm^T + Qm X Pm^T`` with ``Pm = T^T [A; C1; 0]``,
         ``Qm = T^T [I; 0; 0]`` (``T = diag(N_X, I)``), and likewise for ``Y`` with
-        ``[A^T; B1^T; 0]``, so the matrices of the entries of ``X`` are formed directly
-        (:func:`rrrvib.synth.sdp.pair_matrices`); ``gamma`` enters through ``-g I``.
+        ``[A^T; B1^T; 0]``, so the entries of ``X`` enter as pair terms of
+        :class:`rrrvib.synth.sdp.LMIBlock` (``P``, ``Q``); ``gamma`` enters through ``-g I``.
         """
         nt, n, p = self.nt, self.n, self.p
         g0 = 0.0 if gamma_idx is not None else gamma
@@ -474,7 +474,9 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
         raise ValueError("engine 'ipm' does not handle pole regions; use 'auto' or 'clarabel'")
 
     def run_ipm(stage, g, tb=None):
-        """One step by the structured IPM; None when it fails (and engine 'auto')."""
+        """One step by the structured IPM; None when it fails and the caller has a fallback
+        (engine 'auto': Clarabel; the controller step: the joint margin step)."""
+        fatal = engine == "ipm" and stage != "controller"
         try:
             if stage == "controller":
                 vals, lam, its, su, so = _fast_controller_vars(ps, tb["X"], tb["Y"], g,
@@ -491,8 +493,7 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
                 if stage == "margin" and not val > 0.0:
                     out, st = None, f"[[X, I], [I, Y]] singular (mu {val:.3g})"
         except SDPFailure as exc:
-            # the controller LMI at fixed X, Y has a joint retry: let it decide
-            if engine == "ipm" and stage != "controller":
+            if fatal:
                 raise SynthesisError("solver", f"interior-point {stage} step: {exc}") from None
             steps.append({"step": stage, "gamma": g, "status": f"ipm failed: {exc}",
                           "engine": "ipm"})
@@ -502,8 +503,8 @@ def hinfsyn_lmi(P, nmeas, ncon, *, gamma=None, backoff=0.02, region=None, balanc
                       "setup_s": su, "solve_s": so})
         timings["setup_s"] += su
         timings["solve_s"] += so
-        if out is None and engine == "ipm" and stage != "controller":
-            raise SynthesisError("solver", f"controller LMI at gamma = {g:.6g}: {st}")
+        if out is None and fatal:
+            raise SynthesisError("solver", f"interior-point {stage} step at gamma = {g:.6g}: {st}")
         return out
 
     gamma_lmi = None

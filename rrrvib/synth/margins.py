@@ -112,6 +112,14 @@ def _sign_changes(x):
     return np.nonzero(np.signbit(x[:-1]) != np.signbit(x[1:]))[0]
 
 
+def _at_fraction(f, i, t) -> float:
+    """The frequency a fraction ``t`` of the way from ``f[i]`` to ``f[i + 1]`` (inverse of
+    :func:`_fraction`)."""
+    if f[i] == 0:
+        return float(t * f[i + 1])
+    return float(np.exp(np.log(f[i]) + t * (np.log(f[i + 1]) - np.log(f[i]))))
+
+
 def _fraction(f, i, fr) -> float:
     """Position of ``fr`` between ``f[i]`` and ``f[i + 1]``, in ``log f`` (in ``f`` from 0)."""
     if f[i] == 0:
@@ -213,10 +221,7 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
             except ValueError:
                 pass
         a, b = fun(h[i]), fun(h[i + 1])
-        t = a / (a - b) if a != b else 0.5
-        if f[i] == 0:
-            return float(t * f[i + 1])
-        return float(np.exp(lf[i] + t * (lf[i + 1] - lf[i])))
+        return _at_fraction(f, i, a / (a - b) if a != b else 0.5)
 
     def value_at(fr, i):
         if evaluate is not None:
@@ -348,8 +353,8 @@ def nyquist_winding(L_points) -> int:
     L_points : array_like of complex
         ``L`` on an increasing frequency grid covering ``[0, Nyquist]`` (discrete) or
         ``[0, infinity)`` (continuous, ``L`` proper) closely enough that ``1 + L`` turns by
-        less than 90 degrees between neighbours (:func:`nyquist_resolved`). Negative frequencies are the complex
-        conjugates (real systems); the ends are joined through the real values at DC and at
+        less than 90 degrees between neighbours (:func:`nyquist_resolved`). Negative
+        frequencies are the complex conjugates (real systems); the ends are joined through the real values at DC and at
         Nyquist / infinity, so a grid starting slightly above DC or ending slightly below
         Nyquist is fine when ``L`` is nearly real there.
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..plotting import decimated, figure, log_grid, save_png
 
-__all__ = ["plot_open_loop", "plot_sensitivity"]
+__all__ = ["loop_on_grid", "plot_open_loop", "plot_sensitivity"]
 
 
 def _figure(nrows):
@@ -21,23 +21,20 @@ def _figure(nrows):
     return fig, np.atleast_1d(axes)
 
 
-def _loop_points(result, f_hz):
-    L = result.loop()
-    return np.asarray(L(np.exp(2j * np.pi * f_hz * result.dt)), complex)
+def loop_on_grid(result, f_min_hz: float = 1.0):
+    """``(f, L)``: the loop ``P C F`` of a design on the figures' grid (2000 log-spaced
+    frequencies from ``f_min_hz`` to 0.49 of the sample rate)."""
+    f = np.geomspace(f_min_hz, 0.49 / result.dt, 2000)
+    return f, np.asarray(result.loop()(np.exp(2j * np.pi * f * result.dt)), complex)
 
 
-def _frequencies(result, f_min_hz):
-    return np.geomspace(f_min_hz, 0.49 / result.dt, 2000)
-
-
-def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
+def plot_open_loop(result, path, f_min_hz: float = 1.0, loop=None) -> Path:
     """Fig. 10 of Kostic, de Jager and Steinbuch: Bode plot of ``L = P C F`` with the margins.
 
     Gain crossovers are marked with their phase margins, the phase crossover with the gain
-    margin.
+    margin. ``loop``: :func:`loop_on_grid` of ``result`` when already computed.
     """
-    f = _frequencies(result, f_min_hz)
-    L = _loop_points(result, f)
+    f, L = loop_on_grid(result, f_min_hz) if loop is None else loop
     m = result.margins
     fig, (ax_m, ax_p) = _figure(2)
     ax_m.semilogx(*decimated(f, 20 * np.log10(np.abs(L))), lw=1.2)
@@ -63,10 +60,11 @@ def plot_open_loop(result, path, f_min_hz: float = 1.0) -> Path:
     return save_png(fig, Path(path), dpi=120)
 
 
-def plot_sensitivity(result, path, f_min_hz: float = 1.0) -> Path:
-    """Fig. 11: ``|S| = |1 / (1 + P C F)|`` with the first mode and the peak marked."""
-    f = _frequencies(result, f_min_hz)
-    S = 1.0 / (1.0 + _loop_points(result, f))
+def plot_sensitivity(result, path, f_min_hz: float = 1.0, loop=None) -> Path:
+    """Fig. 11: ``|S| = |1 / (1 + P C F)|`` with the first mode and the peak marked
+    (``loop`` as in :func:`plot_open_loop`)."""
+    f, L = loop_on_grid(result, f_min_hz) if loop is None else loop
+    S = 1.0 / (1.0 + L)
     m = result.margins
     fig, (ax,) = _figure(1)
     ax.semilogx(*decimated(f, 20 * np.log10(np.abs(S))), lw=1.2)

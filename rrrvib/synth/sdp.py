@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.lapack import dpotrf as _potrf
 
-__all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp", "dense_terms", "pair_matrices"]
+__all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp"]
 
 
 #: Relative dual residual accepted when the gap and the primal residual are small but the
@@ -97,10 +97,10 @@ class LMIBlock:
         self._prep()
         F = self.F0.copy()
         if self.dense_idx.size:
-            F += (_take(x, self.dense_idx, self._dslice) @ self._Fflat).reshape(F.shape)
+            F += (_take(x, self._dslice) @ self._Fflat).reshape(F.shape)
         if self.pair_idx.size:
             W = np.zeros((self.P.shape[1], self.Q.shape[1]))
-            xs = self.s * _take(x, self.pair_idx, self._pslice)
+            xs = self.s * _take(x, self._pslice)
             W[self.r, self.c] = xs
             if self.r2 is not None:
                 W[self.r2, self.c2] += xs
@@ -179,8 +179,8 @@ def _as_slice(idx):
     return slice(int(idx[0]), int(idx[0]) + n_head), n_head, idx[n_head:]
 
 
-def _take(x, idx, sl):
-    head, nh, tail = sl
+def _take(x, sl):
+    head, _, tail = sl
     return x[head] if not tail.size else np.concatenate([x[head], x[tail]])
 
 
@@ -195,32 +195,6 @@ def _add(M, ri, rs, ci, cs, V):
         M[rt, ch] += V[nrh:, :nch]
         if ct.size:
             M[np.ix_(rt, ct)] += V[nrh:, nch:]
-
-
-def pair_matrices(P, Q, r, c, s, r2=None, c2=None):
-    """The matrices ``F_i = s_i (p q^T + q p^T [+ p2 q2^T + q2 p2^T])`` of pair terms, (mp, k, k)."""
-    Pr, Qc = P[:, r].T, Q[:, c].T                       # (mp, k)
-    T = Pr[:, :, None] * Qc[:, None, :]
-    if r2 is not None:
-        T += P[:, r2].T[:, :, None] * Q[:, c2].T[:, None, :]
-    T *= np.asarray(s, float)[:, None, None]
-    return T + T.transpose(0, 2, 1)
-
-
-def dense_terms(f, idx, m_total):
-    """``(F0, F)`` of an affine symmetric-matrix function ``f(x)`` in the variables ``idx``.
-
-    ``F0 = f(0)`` and ``F_i = f(e_i) - f(0)`` for ``i`` in ``idx`` (``x`` of length
-    ``m_total``).
-    """
-    x = np.zeros(m_total)
-    F0 = np.asarray(f(x), float)
-    F = np.empty((len(idx), F0.shape[0], F0.shape[0]))
-    for j, i in enumerate(idx):
-        x[i] = 1.0
-        F[j] = f(x) - F0
-        x[i] = 0.0
-    return F0, F
 
 
 @dataclass

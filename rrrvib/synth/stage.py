@@ -189,11 +189,12 @@ def _exports(designs: dict, out: Path, provenance: dict) -> None:
 
 
 def _plots(designs: dict, fig_dir: Path) -> None:
-    from .plots import plot_open_loop, plot_sensitivity
+    from .plots import loop_on_grid, plot_open_loop, plot_sensitivity
 
     for axis, d in designs.items():
-        plot_open_loop(d, fig_dir / f"fig10_open_loop_{axis}.png")
-        plot_sensitivity(d, fig_dir / f"fig11_sensitivity_{axis}.png")
+        loop = loop_on_grid(d)
+        plot_open_loop(d, fig_dir / f"fig10_open_loop_{axis}.png", loop=loop)
+        plot_sensitivity(d, fig_dir / f"fig11_sensitivity_{axis}.png", loop=loop)
 
 
 def check_verification(art: Artifact, axis: str) -> dict:

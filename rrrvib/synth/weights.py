@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import control as ct
+from scipy.optimize import minimize_scalar
+
+from ..ident.uncertainty import bounding_weight
 
 __all__ = ["performance_weight", "control_weight", "robustness_weight", "db"]
 
@@ -128,10 +131,11 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
 
     ``||W_m T||_inf < 1`` is the robust-stability condition for ``G = G_nom (1 + Delta W_m)``,
     ``||Delta||_inf <= 1``; ``scale`` (default 1) relaxes or tightens the weight used in
-    synthesis. With ``order > 0`` the weight is a low-order (``W_m`` itself if it has at most
-    ``order`` states) upper bound of ``|W_m|`` over ``band_hz`` (``order`` real zero/pole pairs, fitted like the
-    identified bound by :func:`rrrvib.ident.uncertainty.bounding_weight`, then raised by the
-    largest shortfall on a four times denser grid): every state of ``W_t`` is a state of the
+    synthesis. With ``order > 0`` the weight is a low-order upper bound of ``|W_m|`` over
+    ``band_hz`` (``order`` real zero/pole pairs, fitted like the identified bound by
+    :func:`rrrvib.ident.uncertainty.bounding_weight`, or ``W_m`` itself if it has at most
+    ``order`` states; then raised by the largest shortfall on a four times denser grid, every
+    local maximum refined): every state of ``W_t`` is a state of the
     generalized plant and of the full-order compensator. ``tustin = (alpha, dt)``: the weight
     will be discretised by ``s = alpha (z - 1) / (z + 1)``; it is then fitted where each
     frequency of ``band_hz`` lands, so that the discrete weight bounds ``|W_m|`` on the discrete
@@ -141,44 +145,47 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
     if isinstance(order, bool) or int(order) != order or order < 0:
         raise ValueError(f"order must be a non-negative integer, got {order!r}")
     if order:
-        from ..ident.uncertainty import bounding_weight
-
-        lo, hi = band_hz
-        if tustin is not None and not hi < 0.5 / tustin[1]:
-            raise ValueError(f"band_hz must end below the Nyquist frequency {0.5 / tustin[1]:g} Hz")
-        if np.any(np.real(W_m.poles()) >= 0):
-            raise ValueError("W_m must be stable (every pole in the open left half-plane)")
-        corners = np.abs(np.concatenate([W_m.poles(), W_m.zeros()])) / (2 * np.pi)
-        corners = corners[(corners > lo) & (corners < hi)]
-
-        def warped(f):
-            if tustin is None:
-                return f
-            alpha, dt = tustin
-            return alpha * np.tan(np.pi * f * dt) / (2 * np.pi)
-
-        f = np.unique(np.concatenate([np.geomspace(lo, hi, 2000), corners]))
-        if int(order) < ct.ss(W_m).nstates:
-            W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=int(order),
-                                n_peaks=0)
-        else:
-            W = W_m      # small enough already; only the frequency warping is made up for
-
-        def shortfall(f):
-            return np.abs(W_m(2j * np.pi * f)) / np.abs(W(2j * np.pi * warped(f)))
-
-        f4 = np.unique(np.concatenate([np.geomspace(lo, hi, 8000), corners]))
-        r = shortfall(f4)
-        # every local maximum of the shortfall, refined between the grid points around it
-        from scipy.optimize import minimize_scalar
-
-        peaks = np.flatnonzero((r >= np.roll(r, 1)) & (r >= np.roll(r, -1)))
-        worst = float(np.max(r))
-        for k in peaks:
-            # two points on either side: a corner may sit next to a grid point
-            a, b = f4[max(k - 2, 0)], f4[min(k + 2, f4.size - 1)]
-            res = minimize_scalar(lambda x: -float(shortfall(np.array([x]))[0]), bounds=(a, b),
-                                  method="bounded", options={"xatol": 1e-10 * b})
-            worst = max(worst, -float(res.fun))
-        W_m = W * max(1.0, worst)
+        W_m = _upper_bound(W_m, int(order), band_hz, tustin)
     return ct.tf(scale * W_m)
+
+
+def _upper_bound(W_m, order: int, band_hz, tustin):
+    """``order``-pair weight (``W_m`` itself if it has no more states) whose magnitude at the
+    Tustin-warped frequencies bounds ``|W_m|`` over ``band_hz``; see :func:`robustness_weight`."""
+    lo, hi = band_hz
+    if tustin is not None and not hi < 0.5 / tustin[1]:
+        raise ValueError(f"band_hz must end below the Nyquist frequency {0.5 / tustin[1]:g} Hz")
+    poles = W_m.poles()
+    if np.any(np.real(poles) >= 0):
+        raise ValueError("W_m must be stable (every pole in the open left half-plane)")
+    corners = np.abs(np.concatenate([poles, W_m.zeros()])) / (2 * np.pi)
+    corners = corners[(corners > lo) & (corners < hi)]
+
+    def warped(f):
+        if tustin is None:
+            return f
+        alpha, dt = tustin
+        return alpha * np.tan(np.pi * f * dt) / (2 * np.pi)
+
+    def grid(n):
+        return np.unique(np.concatenate([np.geomspace(lo, hi, n), corners]))
+
+    W = W_m      # small enough already: only the frequency warping is made up for
+    if order < ct.ss(W_m).nstates:
+        f = grid(2000)
+        W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=order, n_peaks=0)
+
+    def shortfall(f):
+        return np.abs(W_m(2j * np.pi * f)) / np.abs(W(2j * np.pi * warped(f)))
+
+    # every local maximum of the shortfall on a denser grid, refined between its neighbours
+    # (two points on either side: a corner may sit next to a grid point)
+    f4 = grid(8000)
+    r = shortfall(f4)
+    worst = float(np.max(r))
+    for k in np.flatnonzero((r >= np.roll(r, 1)) & (r >= np.roll(r, -1))):
+        a, b = f4[max(k - 2, 0)], f4[min(k + 2, f4.size - 1)]
+        res = minimize_scalar(lambda x: -float(shortfall(np.array([x]))[0]), bounds=(a, b),
+                              method="bounded", options={"xatol": 1e-10 * b})
+        worst = max(worst, -float(res.fun))
+    return W * max(1.0, worst)

@@ -112,20 +112,22 @@ def psd_peak_reduction(freq_hz, psd_off, psd_on, mode_hz, halfband_hz) -> dict:
             "psd_on_db": float(10.0 * np.log10(psd_on[k]))}
 
 
-def expected_accel_3(q, qd, qdd, params) -> np.ndarray:
+def expected_accel_3(q, qd, qdd, params, *, accel_ref_3=None) -> np.ndarray:
     """Accelerometer output (n, 3) [m/s^2] expected for the rigid reference motion.
 
     The specific force of the reference tip in frame 3, eq. (9) minus gravity
     (``0_3R(q_r)^T (p_dd_r - g)``), through the sensor's high-pass (its nominal model,
     :func:`rrrvib.robot.sensors.highpass_coefficients`, started in steady state); the
     cross-talk, the noise and the link's elastic motion are what it leaves out.
+    ``accel_ref_3``: eq. (9) for this reference when already computed
+    (:func:`reference_tip_accel_3`).
     """
     from scipy.signal import lfilter
 
     from ..robot.kinematics import rotation_03
     from ..robot.sensors import highpass_coefficients
 
-    a3 = reference_tip_accel_3(q, qd, qdd, params)
+    a3 = reference_tip_accel_3(q, qd, qdd, params) if accel_ref_3 is None else accel_ref_3
     g0 = np.array([0.0, 0.0, -params.robot.gravity_m_s2])
     q = np.asarray(q, float)
     sf = np.array([a3[k] - rotation_03(q[k], params).T @ g0 for k in range(q.shape[0])])
@@ -150,11 +152,13 @@ def _seeds(seed: int, tag: int, n_runs: int, same: bool):
     return base.spawn(n_runs)
 
 
-def _compensator_reference(q, qd, qdd, params, opts, n_runs):
-    """What :func:`simulate_batch` subtracts at the compensator's input (None: nothing)."""
+def _compensator_reference(q, qd, qdd, a3, params, opts, n_runs):
+    """What :func:`simulate_batch` subtracts at the compensator's input (None: nothing);
+    ``a3`` is eq. (9) for the reference."""
     if opts.compensator_input != "deviation":
         return None
-    return np.broadcast_to(expected_accel_3(q, qd, qdd, params), (n_runs,) + np.shape(q))
+    return np.broadcast_to(expected_accel_3(q, qd, qdd, params, accel_ref_3=a3),
+                           (n_runs,) + np.shape(q))
 
 
 _RECORD = ["q_rad", "encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2", "accel_3_m_s2", "tau_nm",
@@ -196,12 +200,13 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
     n = t.size
     refs = [np.broadcast_to(a, (2, n, 3)) for a in (q, qd, qdd)]
     enable = [n, int(round(opts.task_enable_s * fs))]
+    a3 = reference_tip_accel_3(q, qd, qdd, params)
     sim = simulate_batch(params, *refs, np.zeros((2, n, 3)), compensator=compensator,
                          enable_index=enable, seed_seq=_seeds(seed, tag, 2, same=True),
-                         record=_RECORD, accel_ref_3=_compensator_reference(q, qd, qdd, params,
-                                                                            opts, 2))
+                         record=_RECORD,
+                         accel_ref_3=_compensator_reference(q, qd, qdd, a3, params, opts, 2))
     out = {"t_s": t, "q_ref_rad": q, "qd_ref_rad_s": qd, "qdd_ref_rad_s2": qdd,
-           "accel_ref_3_m_s2": reference_tip_accel_3(q, qd, qdd, params),
+           "accel_ref_3_m_s2": a3,
            "enable_s": float(enable[1] / fs)}
     for r, name in enumerate(("off", "on")):
         out[name] = {k: sim[k][r] for k in _RECORD}
@@ -259,14 +264,15 @@ def run_letters(params, opts, compensator, *, seed: int, tag: int = 3) -> dict:
     t_on = 0.5 * (spans[ch, 0] + spans[ch, 1])
     k_on = int(round(t_on * fs))
     refs = [np.broadcast_to(a, (2, n, 3)) for a in (q, qd, qdd)]
+    a3 = reference_tip_accel_3(q, qd, qdd, params)
     sim = simulate_batch(params, *refs, np.zeros((2, n, 3)), compensator=compensator,
                          enable_index=[k_on, n], seed_seq=_seeds(seed, tag, 2, same=True),
-                         record=_RECORD, accel_ref_3=_compensator_reference(q, qd, qdd, params,
-                                                                            opts, 2))
+                         record=_RECORD,
+                         accel_ref_3=_compensator_reference(q, qd, qdd, a3, params, opts, 2))
     out = {"t_s": t, "p_ref_0_m": path["p_ref_0"], "pd_ref_0_m_s": path["pd_ref_0"],
            "pdd_ref_0_m_s2": path["pdd_ref_0"], "char_index": path["char_index"],
            "char_span_s": spans, "q_ref_rad": q, "qd_ref_rad_s": qd, "qdd_ref_rad_s2": qdd,
-           "accel_ref_3_m_s2": reference_tip_accel_3(q, qd, qdd, params),
+           "accel_ref_3_m_s2": a3,
            "enable_s": float(k_on / fs), "enable_char": ch}
     for r, name in enumerate(("on", "off")):
         run = {k: sim[k][r] for k in _RECORD}
