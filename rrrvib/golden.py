@@ -68,7 +68,7 @@ def make_dataset(config=CONFIG, out=DATASET) -> Path:
 
 
 def _mag_db(sys_tf, f_hz) -> list[float]:
-    from .freqresp import freqresp_points
+    from .analysis.freqresp import freqresp_points
 
     return (20 * np.log10(np.abs(freqresp_points(sys_tf, f_hz)))).tolist()
 

@@ -4,8 +4,8 @@ import numpy as np
 import control as ct
 import pytest
 
-from rrrvib.synth.design import (SYNTH_DEFAULTS, design_compensator, perturb_mode, mode_of,
-                                 synth_config, discretize_plant)
+from rrrvib.analysis import discretize_plant, mode_of
+from rrrvib.synth.design import SYNTH_DEFAULTS, design_compensator, perturb_mode, synth_config
 from rrrvib.synth.genplant import mixed_sensitivity_plant
 from rrrvib.synth.reduce import balanced_truncation, hankel_singular_values
 from rrrvib.synth.testplant import (bandpass_ba, representative_uncertainty_weight, tip_plant,

@@ -8,7 +8,7 @@ import pytest
 from scipy import signal
 
 from rrrvib.validate import format_table, run_validation, write_report
-from rrrvib.validate.loop_checks import freqresp_points
+from rrrvib.analysis import freqresp_points
 
 FS = 1000.0
 DT = 1.0 / FS
@@ -83,12 +83,12 @@ def test_summary_is_json_and_complete(destabilising):
 
 
 def test_a_stabilising_loop_passes_its_stability_rows():
-    from rrrvib.validate.loop_checks import judge_loop, open_loop_points
+    from rrrvib.analysis import judge_loop, loop_points
     from rrrvib.validate.options import validate_options
 
     fr = _frf()
     K = _design(-20.0)["y"]["K_impl"]
-    L = open_loop_points(fr["H"][0, 0, 1], K, fr["freq_hz"])
+    L = loop_points(fr["H"][0, 0, 1], fr["freq_hz"], K)
     row = judge_loop("m", fr["freq_hz"], L, validate_options({}),
                      reliable=np.ones(fr["freq_hz"].size, bool))
     assert row["stable"] is True

@@ -11,7 +11,7 @@ from rrrvib.sim.linearize import linearize
 from rrrvib.synth.design import design_compensator
 from rrrvib.synth.testplant import bandpass_ba, representative_uncertainty_weight, tip_plant
 from rrrvib.validate.experiments import compensator_abcd, expected_accel_3, psd, run_task
-from rrrvib.validate.loop_checks import freqresp_points
+from rrrvib.analysis import freqresp_points
 from rrrvib.validate.options import validate_options
 
 FS = 1000.0

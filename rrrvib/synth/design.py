@@ -17,16 +17,21 @@ import scipy.signal as sps
 
 from ..config import coerce_like
 from ..errors import ConfigError
-from ..freqresp import freqresp_points
+from ..analysis.freqresp import freqresp_points
+from ..analysis.grid import frequency_grid_hz
+from ..analysis.loop import closed_loop_poles
+from ..analysis.lti import count_unstable_poles, discretize_plant
+from ..analysis.margins import LoopMargins, loop_margins
+from ..analysis.modes import mode_of
+from ..analysis.nyquist import nyquist_stable
 from .genplant import mixed_sensitivity_plant
 from .hinf import SOLVERS, hinfsyn
-from .margins import LoopMargins, frequency_grid_hz, loop_margins, nyquist_stable
 from .plant_checks import SynthesisError
 from .verify import bilinear_c2d, bilinear_d2c, verify_controller
 from .weights import control_weight, performance_weight, robustness_weight
 
 __all__ = ["SYNTH_DEFAULTS", "synth_config", "DesignResult", "design_compensator",
-           "discretize_plant", "filter_ss", "mode_of", "perturb_mode", "loop_checks",
+           "filter_ss", "perturb_mode", "loop_checks",
            "implemented_compensator"]
 
 #: Defaults of the ``[synth]`` table; ``configs/default.toml`` holds the same values.
@@ -204,25 +209,6 @@ def filter_ss(F_ba, dt: float) -> ct.StateSpace:
     return ct.ss(out)
 
 
-def discretize_plant(G, dt: float, delay_samples: int = 0) -> ct.StateSpace:
-    """ZOH discretisation of a continuous plant, times ``z^-delay_samples``."""
-    Gd = ct.c2d(ct.ss(G), dt, "zoh")
-    if delay_samples:
-        Gd = Gd * ct.ss(ct.tf([1.0], [1.0] + [0.0] * int(delay_samples), dt))
-    return ct.ss(Gd)
-
-
-def mode_of(G, freq_hint_hz: float) -> tuple[float, float]:
-    """``(freq_hz, zeta)`` of the complex pole pair of ``G`` nearest to ``freq_hint_hz``."""
-    p = np.asarray(ct.ss(G).poles())
-    p = p[p.imag > 1e-9]
-    if not p.size:
-        raise SynthesisError("ill_posed", "G_nom has no lightly damped (complex) pole pair")
-    k = int(np.argmin(np.abs(np.abs(p) / (2 * np.pi) - freq_hint_hz)))
-    wn = abs(p[k])
-    return float(wn / (2 * np.pi)), float(-p[k].real / wn)
-
-
 def perturb_mode(G, mode_hz: float, freq_scale: float = 1.0, zeta_scale: float = 1.0,
                  gain_scale: float = 1.0) -> ct.StateSpace:
     """``G`` with its mode near ``mode_hz`` moved: ``wn -> freq_scale wn``,
@@ -264,10 +250,9 @@ def loop_checks(K_impl, P_d, mode_hz: float, freq_hz=None) -> dict:
     """
     L = ct.ss(-1.0 * (P_d * K_impl))
     f = frequency_grid_hz(L, 0.05) if freq_hz is None else freq_hz
-    cl = ct.feedback(ct.ss(P_d), ct.ss(K_impl), sign=+1)
-    poles = cl.poles()
+    poles = closed_loop_poles(P_d, K_impl)
     max_abs = float(np.max(np.abs(poles))) if poles.size else 0.0
-    n_ol = int(np.sum(np.abs(L.poles()) >= 1.0))
+    n_ol = count_unstable_poles(L)
     fgrid = np.concatenate([np.geomspace(1e-3, f[0], 50, endpoint=False), f])
     h = freqresp_points(L, fgrid)
     try:
@@ -313,7 +298,11 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = N
     G_nom = ct.ss(G_nom)
     if not G_nom.isctime(strict=True):
         raise SynthesisError("ill_posed", "G_nom must be a continuous-time model")
-    mode_hz, mode_zeta = mode_of(G_nom, cfg["mode_freq_hz"])
+    try:
+        mode_hz, mode_zeta = mode_of(G_nom, cfg["mode_freq_hz"])
+    except ValueError:
+        raise SynthesisError("ill_posed",
+                             "G_nom has no lightly damped (complex) pole pair") from None
     alpha = _prewarp_alpha(mode_hz, dt)
     W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m, fs_hz,
                              (alpha, dt) if cfg["method"] == "discrete" else None)
@@ -474,7 +463,7 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt)
         Pd = discretize_plant(G, dt, int(cfg["delay_samples"]))
         try:
             fi, _ = mode_of(G, mode_hz)
-        except SynthesisError:
+        except ValueError:
             fi = mode_hz
         chk = loop_checks(K_impl, Pd, fi, f)
         mi = chk["margins"]

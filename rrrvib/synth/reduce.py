@@ -6,11 +6,9 @@ import numpy as np
 import control as ct
 import scipy.linalg as sla
 
+from ..analysis.lti import is_discrete
+
 __all__ = ["balanced_truncation", "hankel_singular_values"]
-
-
-def _is_discrete(sys) -> bool:
-    return bool(sys.isdtime(strict=True))
 
 
 def _stable_unstable_split(A, B, C, discrete):
@@ -51,8 +49,8 @@ def hankel_singular_values(sys) -> np.ndarray:
     """Hankel singular values of the stable part of ``sys``, in decreasing order."""
     sys = ct.ss(sys)
     A, B, C = (np.asarray(x, float) for x in (sys.A, sys.B, sys.C))
-    ns, A2, B2, C2 = _stable_unstable_split(A, B, C, _is_discrete(sys))
-    Wc, Wo = _gramians(A2[:ns, :ns], B2[:ns], C2[:, :ns], _is_discrete(sys))
+    ns, A2, B2, C2 = _stable_unstable_split(A, B, C, is_discrete(sys))
+    Wc, Wo = _gramians(A2[:ns, :ns], B2[:ns], C2[:, :ns], is_discrete(sys))
     return np.sqrt(np.clip(np.sort(np.linalg.eigvals(Wc @ Wo).real)[::-1], 0.0, None))
 
 
@@ -85,7 +83,7 @@ def balanced_truncation(sys, order: int):
     Sylvester equation and added back unchanged.
     """
     sys = ct.ss(sys)
-    disc = _is_discrete(sys)
+    disc = is_discrete(sys)
     A, B, C, D = (np.asarray(x, float) for x in (sys.A, sys.B, sys.C, sys.D))
     ns, A2, B2, C2 = _stable_unstable_split(A, B, C, disc)
     nu = A.shape[0] - ns

@@ -11,18 +11,9 @@ import numpy as np
 import scipy.linalg as sla
 from control import StateSpace
 
+from ..analysis.lti import is_discrete, ss_matrices
+
 __all__ = ["hinf_norm", "closed_loop", "verify_controller", "bilinear_d2c", "bilinear_c2d"]
-
-
-def _abcd(sys):
-    return (np.atleast_2d(np.asarray(sys.A, float)).reshape(sys.nstates, sys.nstates),
-            np.asarray(sys.B, float).reshape(sys.nstates, sys.ninputs),
-            np.asarray(sys.C, float).reshape(sys.noutputs, sys.nstates),
-            np.asarray(sys.D, float).reshape(sys.noutputs, sys.ninputs))
-
-
-def _is_discrete(sys):
-    return sys.dt is not None and sys.dt is not True and sys.dt > 0
 
 
 def bilinear_d2c(sys, alpha):
@@ -48,7 +39,7 @@ def bilinear_d2c(sys, alpha):
     ``Cc = sqrt(2 alpha) C F``, ``Dc = D - C F B`` (e.g. Zhou, Doyle & Glover, *Robust and Optimal
     Control*, 1996, Sec. 21.1).
     """
-    A, B, C, D = _abcd(sys)
+    A, B, C, D = ss_matrices(sys)
     n = A.shape[0]
     F = np.linalg.solve(np.eye(n) + A, np.eye(n))
     r = np.sqrt(2.0 * alpha)
@@ -77,7 +68,7 @@ def bilinear_c2d(sys, alpha, dt):
     With ``E = (alpha I - A)^{-1}``: ``Ad = (alpha I + A) E``, ``Bd = sqrt(2 alpha) E B``,
     ``Cd = sqrt(2 alpha) C E``, ``Dd = D + C E B``.
     """
-    A, B, C, D = _abcd(sys)
+    A, B, C, D = ss_matrices(sys)
     n = A.shape[0]
     E = np.linalg.solve(alpha * np.eye(n) - A, np.eye(n))
     r = np.sqrt(2.0 * alpha)
@@ -197,14 +188,14 @@ def hinf_norm(sys, tol=1e-6):
     if not isinstance(sys, StateSpace):
         from control import ss
         sys = ss(sys)
-    A, B, C, D = _abcd(sys)
-    if _is_discrete(sys):
+    A, B, C, D = ss_matrices(sys)
+    if is_discrete(sys):
         lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
         if lam.size and np.max(np.abs(lam)) >= 1.0:
             return np.inf, np.nan
         alpha = 2.0 / sys.dt
         sc = bilinear_d2c(sys, alpha) if A.size else sys
-        norm, wc = _hinf_norm_ct(*_abcd(sc), tol) if A.size else (np.linalg.norm(D, 2), 0.0)
+        norm, wc = _hinf_norm_ct(*ss_matrices(sc), tol) if A.size else (np.linalg.norm(D, 2), 0.0)
         wd = 2.0 * np.arctan(wc / alpha) / sys.dt if np.isfinite(wc) else np.pi / sys.dt
         return float(norm), float(wd)
     lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
@@ -238,8 +229,8 @@ def closed_loop(P, K, nmeas, ncon):
     ValueError
         When the loop is ill posed (``I - D_K D22`` singular) or the dimensions do not match.
     """
-    A, B, C, D = _abcd(P)
-    Ak, Bk, Ck, Dk = _abcd(K)
+    A, B, C, D = ss_matrices(P)
+    Ak, Bk, Ck, Dk = ss_matrices(K)
     nw, nz = B.shape[1] - ncon, C.shape[0] - nmeas
     if Dk.shape != (ncon, nmeas):
         raise ValueError(f"controller has {Dk.shape[1]} inputs and {Dk.shape[0]} outputs, "
@@ -285,7 +276,7 @@ def verify_controller(P, K, nmeas, ncon, gamma_claimed, rtol=1e-3):
     """
     CL = closed_loop(P, K, nmeas, ncon)
     poles = np.linalg.eigvals(CL.A) if CL.nstates else np.zeros(0)
-    disc = _is_discrete(P)
+    disc = is_discrete(P)
     if poles.size:
         max_pole = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
     else:

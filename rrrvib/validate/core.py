@@ -13,12 +13,16 @@ import time
 import numpy as np
 import control as ct
 
+from ..analysis.freqresp import freqresp_points
+from ..analysis.judge import judge_loop
+from ..analysis.loop import closed_loop_poles, loop_points, parametric_loop
+from ..analysis.lti import count_unstable_poles, discretize_plant
+from ..analysis.margins import sensitivity_at_db
+from ..analysis.modes import mode_of
 from .experiments import AXIS_INDEX, compensator_abcd, raised_kd3, run_letters, run_task
-from .loop_checks import (closed_loop_poles, count_unstable_poles, freqresp_points, judge_loop,
-                          open_loop_points, parametric_loop, s_at_db)
 from .options import validate_options
 
-__all__ = ["run_validation", "nominal_plant_discrete", "modal_frequency_hz", "json_safe"]
+__all__ = ["run_validation", "nominal_plant_discrete", "json_safe"]
 
 
 def json_safe(x):
@@ -43,7 +47,7 @@ def nominal_plant_discrete(G_nom, fs_hz, cfg):
     """The nominal plant on the controller's grid: ZOH of ``G_nom`` (times the synthesis delay).
 
     A continuous ``G_nom`` is discretised as the synthesis does
-    (:func:`rrrvib.synth.design.discretize_plant` with ``[synth] delay_samples``), so the
+    (:func:`rrrvib.analysis.lti.discretize_plant` with ``[synth] delay_samples``), so the
     nominal loop checked here is the loop the compensator was designed on; a discrete
     ``G_nom`` is used as it is.
     """
@@ -51,25 +55,7 @@ def nominal_plant_discrete(G_nom, fs_hz, cfg):
     if G.isdtime(strict=True):
         return G
     delay = int((cfg.get("synth") or {}).get("delay_samples", 0))
-    try:
-        from ..synth.design import discretize_plant
-    except ImportError:  # pragma: no cover - synth is part of the package
-        Gd = ct.c2d(G, 1.0 / fs_hz, "zoh")
-        return Gd if not delay else Gd * ct.ss(ct.tf([1.0], [1.0] + [0.0] * delay, 1.0 / fs_hz))
     return discretize_plant(G, 1.0 / fs_hz, delay)
-
-
-def modal_frequency_hz(G, hint_hz) -> float:
-    """Natural frequency [Hz] of the complex pole pair of ``G`` nearest to ``hint_hz``."""
-    G = ct.ss(G)
-    p = np.asarray(G.poles(), complex)
-    if G.isdtime(strict=True):
-        p = np.log(p) / G.dt
-    p = p[p.imag > 1e-9]
-    if not p.size:
-        return float(hint_hz)
-    k = int(np.argmin(np.abs(np.abs(p) / (2 * np.pi) - hint_hz)))
-    return float(abs(p[k]) / (2 * np.pi))
 
 
 def _measured_mode_hz(freq_hz, P, reliable, mode_ref_hz):
@@ -98,10 +84,10 @@ def _judge_measured(name, kind, freq_hz, P, coh, K, n_ol, opts, mode_ref_hz):
     """Row of a measured FRF: Nyquist on every line, margins and |S| on reliable lines, |S| at
     the FRF's own mode (the peak of ``|P|`` near ``mode_ref_hz``)."""
     rel = _reliable(freq_hz, coh, opts)
-    L = open_loop_points(P, K, freq_hz)
+    L = loop_points(P, freq_hz, K)
     mode = _measured_mode_hz(freq_hz, P, rel, mode_ref_hz)
     row = judge_loop(name, freq_hz, L, opts, n_open_loop_unstable=n_ol, reliable=rel,
-                     s_at_mode_db=s_at_db(freq_hz, L, mode, rel))
+                     s_at_mode_db=sensitivity_at_db(freq_hz, L, mode, rel))
     sm = row["s_at_mode_db"]
     row["checks"]["s_at_mode_db"] = None if np.isnan(sm) else bool(sm <= opts.s_at_mode_max_db)
     row["passed"] = bool(row["stable"] and all(v is not False for v in row["checks"].values()))
@@ -243,7 +229,10 @@ def run_validation(design: dict, frf: dict, cfg: dict, *, progress=None,
         mode_nom = opts.mode_hz
         if d.get("G_nom") is not None:
             G = d["G_nom"]
-            mode_nom = modal_frequency_hz(G, opts.mode_hz)
+            try:
+                mode_nom = mode_of(G, opts.mode_hz)[0]
+            except ValueError:          # no complex pole pair: the configured mode
+                pass
             P_d = nominal_plant_discrete(G, fs, cfg)
             f_n, L_n = parametric_loop(P_d, K, fs, opts.n_freq_points)
             L_mode = -freqresp_points(P_d, [mode_nom]) * freqresp_points(K, [mode_nom])

@@ -1,4 +1,4 @@
-"""Frequency-domain checks of rrrvib.validate against closed-loop poles, dlsim and exact margins."""
+"""The loop checks of rrrvib.analysis against closed-loop poles, dlsim and exact margins."""
 
 import numpy as np
 import control as ct
@@ -6,9 +6,9 @@ import pytest
 from scipy import signal
 
 from rrrvib.validate.experiments import psd, psd_peak_reduction
-from rrrvib.validate.loop_checks import (closed_loop_poles, count_unstable_poles, encirclements,
-                                         freqresp_points, judge_loop, loop_margins,
-                                         nyquist_check, open_loop_points, parametric_loop)
+from rrrvib.analysis import (closed_loop_poles, count_unstable_poles, encirclements,
+                             freqresp_points, judge_loop, loop_margins, loop_points,
+                             margins_row, nyquist_check, parametric_loop)
 from rrrvib.validate.options import validate_options
 
 FS = 1000.0
@@ -76,14 +76,12 @@ def test_encirclements_of_a_circle():
 
 def test_margins_on_points_agree_with_the_refined_model_margins():
     # the table's figures interpolate between points; the model's are refined on the exact loop
-    from rrrvib.synth import margins
-
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")
     for c, pm_ref in ((-20.0, None), (-400.0, 56.887), (-800.0, 28.109)):
         K = velocity_feedback(c)
         f, L = parametric_loop(P_d, K, FS, n_points=20000)
-        mine = loop_margins(f, L)
-        ref = margins.loop_margins(ct.ss(-1.0 * (P_d * K)), np.geomspace(0.05, 499.9, 20000))
+        mine = margins_row(f, L)
+        ref = loop_margins(ct.ss(-1.0 * (P_d * K)), np.geomspace(0.05, 499.9, 20000))
         if pm_ref is None:                       # |L| < 1 everywhere: no gain crossover
             assert np.isinf(ref.pm_deg) and np.isinf(mine["pm_deg"])
         else:
@@ -98,7 +96,7 @@ def test_phase_margin_of_a_known_loop():
     wc = np.sqrt((np.sqrt(5) - 1) / 2)
     f = np.geomspace(1e-3, 10, 50000)
     s = 2j * np.pi * f
-    m = loop_margins(f, 1.0 / (s * (s + 1)))
+    m = margins_row(f, 1.0 / (s * (s + 1)))
     assert m["pm_deg"] == pytest.approx(90 - np.degrees(np.arctan(wc)), abs=1e-3)
     assert m["pm_hz"] == pytest.approx(wc / (2 * np.pi), rel=1e-4)
     assert np.isinf(m["gm_db"])
@@ -116,7 +114,7 @@ def test_destabilising_compensator_fails_the_table():
             assert row["passed"] is False
         # the same plant as "measured" points with full coherence
         fm = np.linspace(0, 500, 4097)
-        Lm = open_loop_points(freqresp_points(P_d, fm), K, fm)
+        Lm = loop_points(freqresp_points(P_d, fm), fm, K)
         rowm = judge_loop("measured", fm, Lm, opts, reliable=np.ones(fm.size, bool))
         assert rowm["stable"] is expect
 
@@ -126,7 +124,7 @@ def test_unreliable_lines_are_not_judged():
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")
     K = velocity_feedback(-20.0)
     fm = np.linspace(0, 500, 4097)
-    Lm = open_loop_points(freqresp_points(P_d, fm), K, fm)
+    Lm = loop_points(freqresp_points(P_d, fm), fm, K)
     row = judge_loop("m", fm, Lm, opts, reliable=np.zeros(fm.size, bool))
     assert row["checks"]["s_max_db"] is None and row["checks"]["s_at_mode_db"] is None
     full = judge_loop("m", fm, Lm, opts, reliable=np.ones(fm.size, bool))

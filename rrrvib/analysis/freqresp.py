@@ -10,36 +10,26 @@ from __future__ import annotations
 import numpy as np
 import control as ct
 
-__all__ = ["freqresp_points", "freqresp_evaluator", "ss_matrices", "is_discrete"]
+from .lti import is_discrete, ss_matrices
+
+__all__ = ["freqresp_points", "freqresp_evaluator"]
 
 
-def ss_matrices(sys):
-    """``(A, B, C, D)`` as 2-D float arrays."""
-    s = sys if isinstance(sys, ct.StateSpace) else ct.ss(sys)
-    n = s.nstates
-    m, p = s.ninputs, s.noutputs
-    return (np.asarray(s.A, float).reshape(n, n), np.asarray(s.B, float).reshape(n, m),
-            np.asarray(s.C, float).reshape(p, n), np.asarray(s.D, float).reshape(p, m))
-
-
-def is_discrete(sys) -> bool:
-    return sys.dt is not None and sys.dt is not True and sys.dt > 0
-
-
-def freqresp_points(sys, freq_hz) -> np.ndarray:
+def freqresp_points(sys, freq_hz):
     """Frequency response of a SISO LTI system on frequency points.
 
     Parameters
     ----------
     sys : control.StateSpace or control.TransferFunction
-        Continuous (evaluated at ``s = j 2 pi f``) or discrete with ``dt > 0`` (evaluated at
+        Continuous (evaluated at ``s = j 2 pi f``) or discrete (evaluated at
         ``z = exp(j 2 pi f dt)``).
-    freq_hz : array_like, shape (nf,)
+    freq_hz : float or array_like, shape (nf,)
         Frequencies in Hz.
 
     Returns
     -------
-    ndarray, complex, shape (nf,)
+    complex or ndarray, complex, shape (nf,)
+        A ``complex`` for a scalar ``freq_hz``.
     """
     return freqresp_evaluator(sys)(freq_hz)
 
@@ -51,6 +41,17 @@ def freqresp_evaluator(sys):
     """
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise ValueError(f"expected a SISO system, got {sys.noutputs}x{sys.ninputs}")
+    points_of = _points_evaluator(sys)
+
+    def evaluate(freq_hz):
+        f = np.asarray(freq_hz, float)
+        h = points_of(f.reshape(-1))
+        return h.reshape(f.shape) if f.ndim else complex(h[0])
+    return evaluate
+
+
+def _points_evaluator(sys):
+    """``f -> H(f)`` for a 1-D array ``f``."""
     discrete = is_discrete(sys)
     dt = sys.dt
 
@@ -60,28 +61,27 @@ def freqresp_evaluator(sys):
     if isinstance(sys, ct.TransferFunction):
         num, den = np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
 
-        def tf_eval(freq_hz):
-            x = points(np.asarray(freq_hz, float))
+        def tf_eval(f):
+            x = points(f)
             return np.polyval(num, x) / np.polyval(den, x)
         return tf_eval
     A, B, C, D = ss_matrices(sys)
     n = A.shape[0]
     d = D[0, 0]
     if n == 0:
-        return lambda freq_hz: np.full(np.asarray(freq_hz, float).shape, d, complex)
-    # Balance and diagonalise once when well conditioned; fall back to batched solves.
+        return lambda f: np.full(f.shape, d, complex)
+    # Diagonalise once when well conditioned; fall back to batched solves.
     lam, V = np.linalg.eig(A)
     if np.linalg.cond(V) < 1e8:
         bt = np.linalg.solve(V, B[:, 0])
         w = C[0] @ V * bt
 
-        def modal(freq_hz):
-            x = points(np.asarray(freq_hz, float))
+        def modal(f):
+            x = points(f)
             return d + (w[None, :] / (x[:, None] - lam[None, :])).sum(axis=1)
         return modal
 
-    def solve(freq_hz):
-        f = np.asarray(freq_hz, float)
+    def solve(f):
         x = points(f)
         M = x[:, None, None] * np.eye(n)[None] - A[None]
         sol = np.linalg.solve(M, np.broadcast_to(B[:, :1], (f.size, n, 1)))

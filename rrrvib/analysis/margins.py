@@ -1,8 +1,8 @@
-"""Loop margins and the Nyquist test, for parametric loops and for measured frequency points.
+"""Loop margins and the sensitivity, for parametric loops and for measured frequency points.
 
 The loop is ``L = P C F`` (Kostic, de Jager and Steinbuch, section 4), negative feedback,
 ``S = 1 / (1 + L)``. With the implemented compensator ``K_impl = -C F`` (``u = K_impl y``),
-``L = -P K_impl`` (:func:`loop_points`).
+``L = -P K_impl`` (:func:`rrrvib.analysis.loop.loop_points`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import numpy as np
 import control as ct
 from scipy.optimize import brentq, minimize_scalar
 
-from ..freqresp import freqresp_evaluator
+from .freqresp import freqresp_evaluator
+from .grid import frequency_grid_hz
 
-__all__ = ["LoopMargins", "loop_margins", "loop_points", "sensitivity_at_db", "encirclements",
-           "nyquist_resolved", "nyquist_winding", "nyquist_stable", "frequency_grid_hz"]
+__all__ = ["LoopMargins", "loop_margins", "sensitivity_at_db"]
 
 
 @dataclass(frozen=True)
@@ -63,43 +63,6 @@ class LoopMargins:
         keys = ("pm_deg", "pm_freq_hz", "gm_db", "gm_freq_hz", "modulus_margin",
                 "modulus_freq_hz", "s_max_db", "s_max_freq_hz", "s_at_db", "s_at_freq_hz")
         return {k: float(getattr(self, k)) for k in keys}
-
-
-def frequency_grid_hz(sys=None, f_min_hz: float = 0.1, f_max_hz: float | None = None,
-                      n: int = 4000) -> np.ndarray:
-    """Logarithmic grid [Hz]; up to just below Nyquist for a discrete ``sys``."""
-    if f_max_hz is None:
-        if sys is not None and sys.isdtime(strict=True):
-            f_max_hz = 0.4999 / sys.dt
-        else:
-            poles = np.abs(sys.poles()) if sys is not None and sys.nstates else np.array([1.0])
-            f_max_hz = 10.0 * max(np.max(poles), 1.0) / (2 * np.pi)
-    return np.geomspace(f_min_hz, f_max_hz, n)
-
-
-def _evaluator(sys):
-    points = freqresp_evaluator(sys)        # the model is decomposed once, not per call
-
-    def evaluate(f):
-        f = np.asarray(f, float)
-        h = points(np.atleast_1d(f))
-        return h.reshape(f.shape) if f.ndim else complex(h[0])
-    return evaluate
-
-
-def loop_points(P_points, freq_hz, K_impl) -> np.ndarray:
-    """``L = -P K_impl`` at ``freq_hz`` from plant frequency points (e.g. a measured FRF).
-
-    Parameters
-    ----------
-    P_points : array_like of complex
-        Plant response [(m/s^2)/N] at ``freq_hz``.
-    freq_hz : array_like
-        Frequencies [Hz].
-    K_impl : control LTI
-        Implemented compensator, ``u = K_impl y`` (``-C F``), discrete or continuous.
-    """
-    return -np.asarray(P_points, complex) * _evaluator(ct.ss(K_impl))(freq_hz)
 
 
 def _logabs(x):
@@ -188,7 +151,7 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
     elif isinstance(L, ct.LTI):
         if L.ninputs != 1 or L.noutputs != 1:
             raise ValueError("loop_margins: the loop must be SISO")
-        evaluate = _evaluator(L)
+        evaluate = freqresp_evaluator(L)
         f = (np.asarray(freq_hz, float) if freq_hz is not None
              else frequency_grid_hz(L, f_min_hz, f_max_hz, n_grid))
         h = evaluate(f)
@@ -289,117 +252,3 @@ def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: flo
                        s_at_db=s_at, s_at_freq_hz=float(s_at_hz),
                        crossover_freqs_hz=wc, phase_margins_deg=pms,
                        phase_crossover_freqs_hz=w180, gain_margins_db=gms)
-
-
-def encirclements(one_plus_L) -> tuple[int, float, float]:
-    """Counter-clockwise encirclements of the origin by ``1 + L`` on the full Nyquist contour.
-
-    Parameters
-    ----------
-    one_plus_L : array_like, complex, shape (nf,)
-        ``1 + L`` on increasing frequencies from (near) 0 to (near) the Nyquist frequency.
-
-    Returns
-    -------
-    n_ccw : int
-        Encirclements over ``theta in [-pi, pi]``, twice the winding over ``[0, pi]`` by
-        conjugate symmetry.
-    max_step_rad : float
-        Largest phase increment of ``1 + L`` between neighbouring points, or of the closure
-        at either end (from the real axis to the end point and back on the mirrored half,
-        twice the angle to the axis); above ``pi / 2`` the grid does not resolve the curve and
-        the count may be wrong.
-    residual : float
-        Distance of the winding over ``[0, pi]`` (in units of ``pi``) from an integer.
-
-    Notes
-    -----
-    The curve of a real system is real at ``theta = 0`` and ``theta = pi``. When a grid does not
-    reach these points, each end is closed to the real axis on the side where it lies (to the
-    positive real axis whenever ``Re(1 + L) > 0`` there, the usual case with ``|L| < 1`` at the
-    ends). The half-contour winding ``Delta arg / pi`` is then an integer ``N`` and the argument
-    principle gives ``Z = P - N`` closed-loop poles outside the unit circle for ``P`` unstable
-    open-loop poles (e.g. Skogestad & Postlethwaite, *Multivariable Feedback Control*, 2005,
-    Thm. 4.9, for the discrete contour).
-    """
-    v = np.asarray(one_plus_L, complex)
-    if v.size < 2 or np.any(v == 0):
-        return 0, np.inf, np.inf
-    steps = np.angle(v[1:] / v[:-1])
-
-    def _to_axis(z):
-        return 0.0 if z.real >= 0 else np.pi
-
-    start = np.angle(v[0] * np.exp(-1j * _to_axis(v[0])))     # from the axis to v[0]
-    end = np.angle(np.exp(1j * _to_axis(v[-1])) / v[-1])      # from v[-1] back to the axis
-    total = start + steps.sum() + end
-    half = total / np.pi
-    n = int(np.round(half))
-    max_step = max(float(np.max(np.abs(steps))), 2.0 * abs(start), 2.0 * abs(end))
-    return n, max_step, float(abs(half - n))
-
-
-def nyquist_resolved(max_step_rad: float, residual: float) -> bool:
-    """Whether :func:`encirclements` can be trusted: ``1 + L`` turns by less than 90 degrees
-    between points and the half-contour winding is within 0.1 of an integer."""
-    return bool(max_step_rad < np.pi / 2 and residual < 0.1)
-
-
-def nyquist_winding(L_points) -> int:
-    """Counter-clockwise encirclements of ``-1`` by ``L`` over the whole frequency axis.
-
-    Parameters
-    ----------
-    L_points : array_like of complex
-        ``L`` on an increasing frequency grid covering ``[0, Nyquist]`` (discrete) or
-        ``[0, infinity)`` (continuous, ``L`` proper) closely enough that ``1 + L`` turns by
-        less than 90 degrees between neighbours (:func:`nyquist_resolved`). Negative
-        frequencies are the complex conjugates (real systems); the ends are joined through the real values at DC and at
-        Nyquist / infinity, so a grid starting slightly above DC or ending slightly below
-        Nyquist is fine when ``L`` is nearly real there.
-
-    Returns
-    -------
-    int
-        Winding number of ``1 + L`` around the origin.
-
-    Raises
-    ------
-    ValueError
-        When the grid is too coarse (not :func:`nyquist_resolved`) or ``1 + L``
-        vanishes on the grid.
-
-    Notes
-    -----
-    Argument principle: ``1 + L = (closed-loop characteristic) / (open-loop characteristic)``,
-    so the counter-clockwise winding equals ``P - Z``, with ``P`` open-loop and ``Z``
-    closed-loop poles in the unstable region (right half plane / outside the unit circle).
-    """
-    v = 1.0 + np.asarray(L_points, complex).reshape(-1)
-    if np.any(np.abs(v) == 0):
-        raise ValueError("nyquist_winding: 1 + L vanishes on the grid (closed-loop pole on the "
-                         "stability boundary)")
-    n, step, resid = encirclements(v)
-    if not nyquist_resolved(step, resid):
-        raise ValueError("nyquist_winding: frequency grid too coarse for 1 + L "
-                         f"(a step of {np.degrees(step):.0f} deg)")
-    return n
-
-
-def nyquist_stable(L_points, n_unstable_open_loop: int = 0) -> bool:
-    """Closed-loop stability of ``1 / (1 + L)`` by the Nyquist criterion.
-
-    Parameters
-    ----------
-    L_points : array_like of complex
-        See :func:`nyquist_winding`.
-    n_unstable_open_loop : int
-        Number of open-loop poles of ``L`` in the unstable region.
-
-    Returns
-    -------
-    bool
-        ``True`` when the winding number equals ``n_unstable_open_loop`` (no closed-loop pole
-        in the unstable region).
-    """
-    return nyquist_winding(L_points) == int(n_unstable_open_loop)

@@ -6,7 +6,7 @@ import numpy as np
 import control as ct
 import pytest
 
-from rrrvib.synth.margins import loop_margins, nyquist_stable, nyquist_winding, loop_points
+from rrrvib.analysis import loop_margins, loop_points, nyquist_stable, nyquist_winding
 
 DT = 1e-3
 
