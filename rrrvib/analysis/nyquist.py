@@ -75,9 +75,9 @@ def nyquist_winding(L_points) -> int:
         ``L`` on an increasing frequency grid covering ``[0, Nyquist]`` (discrete) or
         ``[0, infinity)`` (continuous, ``L`` proper) closely enough that ``1 + L`` turns by
         less than 90 degrees between neighbours (:func:`nyquist_resolved`). Negative
-        frequencies are the complex conjugates (real systems); the ends are joined through the real values at DC and at
-        Nyquist / infinity, so a grid starting slightly above DC or ending slightly below
-        Nyquist is fine when ``L`` is nearly real there.
+        frequencies are the complex conjugates (real systems); the ends are joined through the
+        real values at DC and at Nyquist / infinity, so a grid starting slightly above DC or
+        ending slightly below Nyquist is fine when ``L`` is nearly real there.
 
     Returns
     -------
