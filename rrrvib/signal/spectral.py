@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import get_window
 
-__all__ = ["tfestimate", "frf_h1", "h1_variance", "welch_segment_count"]
+__all__ = ["tfestimate", "frf_h1", "frf_h1_mimo", "h1_variance", "welch_segment_count"]
 
 
 def _as_signal(x, name: str, n: int | None = None) -> np.ndarray:
@@ -214,3 +214,58 @@ def h1_variance(H, coh, n_averages: float):
     if n_averages <= 0:
         raise ValueError(f"n_averages must be positive, got {n_averages!r}")
     return np.abs(H) ** 2 * (1.0 - coh) / (coh * n_averages)
+
+
+def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=False):
+    """Multi-input H1 estimate ``H = S_yu S_uu^-1`` per line, with multiple coherence.
+
+    Parameters
+    ----------
+    u : array_like, shape (n,) or (n, n_in)
+        Simultaneous excitations (uncorrelated or at least not fully correlated).
+    y : array_like, shape (n,) or (n, n_out)
+        Responses.
+    fs : float
+        Sampling rate in Hz.
+    window, nperseg, noverlap, detrend
+        As in :func:`tfestimate` (scipy.signal.csd semantics).
+
+    Returns
+    -------
+    f : ndarray, shape (nf,)
+        Frequencies in Hz.
+    H : ndarray, shape (nf, n_out, n_in)
+        FRF matrix per line.
+    coh : ndarray, shape (nf, n_out)
+        Multiple coherence of each output with all inputs, in [0, 1]; the ordinary coherence
+        of :func:`frf_h1` for one input.
+
+    Notes
+    -----
+    With ``S_uu = E[U U^H]`` (``n_in x n_in``) and ``S_yu = E[Y U^H]`` averaged over Welch
+    segments, ``H = S_yu S_uu^-1`` minimises the output error for noise on ``y``; the multiple
+    coherence is ``(S_yu S_uu^-1 S_uy)_oo / S_yy,oo`` (Bendat & Piersol, *Random Data*, 4th ed.,
+    sec. 7.3; Pintelon & Schoukens, *System Identification: A Frequency Domain Approach*,
+    2nd ed., sec. 2.6). Lines where ``S_uu`` is singular (inputs fully correlated or not
+    excited) give NaN.
+    """
+    u = _as_signal(u, "u")
+    y = _as_signal(y, "y", u.shape[0])
+    u2 = u[:, None] if u.ndim == 1 else u
+    y2 = y[:, None] if y.ndim == 1 else y
+    nperseg, noverlap = _check_welch_args(u.shape[0], fs, nperseg, noverlap)
+    f, su, _ = _segment_spectra(u2, fs, window, nperseg, noverlap, detrend)
+    _, sy, _ = _segment_spectra(y2, fs, window, nperseg, noverlap, detrend)
+    suu = np.einsum("sfi,sfj->fij", su, np.conj(su)) / su.shape[0]
+    syu = np.einsum("sfo,sfi->foi", sy, np.conj(su)) / su.shape[0]
+    syy = np.mean(np.abs(sy) ** 2, axis=0)
+    h = np.full(syu.shape, np.nan, dtype=complex)
+    ok = np.linalg.cond(suu) < 1e12
+    # H S_uu = S_yu  <=>  S_uu^T H^T = S_yu^T
+    h[ok] = np.linalg.solve(suu[ok].transpose(0, 2, 1),
+                            syu[ok].transpose(0, 2, 1)).transpose(0, 2, 1)
+    explained = np.real(np.einsum("foi,foi->fo", h, np.conj(syu)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coh = np.clip(explained / syy, 0.0, 1.0)
+    coh[~ok] = np.nan
+    return f, h, coh

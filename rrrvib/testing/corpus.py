@@ -245,7 +245,7 @@ def periodic_sweep(n_period: int, k_lo: int, k_hi: int, *, rms: float = 1.0) -> 
     if (k_hi - k_lo) % 2:
         k_hi += 1
     t = np.arange(n_period) / n_period
-    x = np.sin(2 * np.pi * (k_lo * n_period * t + 0.5 * (k_hi - k_lo) * n_period * t * t))
+    x = np.sin(2 * np.pi * (k_lo * t + 0.5 * (k_hi - k_lo) * t * t))
     return x * (rms / np.sqrt(np.mean(x * x)))
 
 
@@ -611,7 +611,7 @@ CASES = {
     "siso_multisine_mat5_matrix": (dict(seed=109, fs_hz=1000.0, excitation="multisine",
                                         period=1000, n_samples=10000, noise_rel=0.005),
                                    dict(fmt="mat5_matrix")),
-    "siso_random_csv_6digits": (dict(seed=110, fs_hz=1000.0, excitation="random",
+    "siso_random_csv_6digits": (dict(seed=110, fs_hz=1024.0, excitation="random",
                                      n_samples=20000, noise_rel=0.01),
                                 dict(fmt="csv", time_digits=6)),
 }
