@@ -225,10 +225,8 @@ def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=Fals
         Simultaneous excitations (uncorrelated or at least not fully correlated).
     y : array_like, shape (n,) or (n, n_out)
         Responses.
-    fs : float
-        Sampling rate in Hz.
-    window, nperseg, noverlap, detrend
-        As in :func:`tfestimate` (scipy.signal.csd semantics).
+    fs, window, nperseg, noverlap, detrend
+        Sampling rate in Hz and Welch settings, as in :func:`tfestimate`.
 
     Returns
     -------
