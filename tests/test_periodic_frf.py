@@ -21,8 +21,7 @@ def test_noise_free_siso_is_exact(excitation, fs, period):
     assert detect_period(u) == period
     lines, odd = excited_lines(u, period)
     assert odd == (excitation == "odd_multisine")
-    if excitation != "sweep":
-        assert np.array_equal(lines, case.lines)
+    assert np.array_equal(lines, case.lines)
     f, h, h_var = frf_periodic(u, y, fs)
     assert h.shape == h_var.shape == (lines.size, 2)
     assert np.allclose(f, lines * fs / period)

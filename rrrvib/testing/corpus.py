@@ -368,7 +368,8 @@ def make_case(seed: int, *, name: str | None = None, fs_hz: float = 1000.0,
             one = np.stack([np.roll(periodic_sweep(period, k_lo, k_hi), i * period // (2 * n_in))
                             for i in range(n_in)], axis=1)
             spec = np.abs(np.fft.rfft(one, axis=0))
-            lines = np.flatnonzero(spec.max(axis=1) > 1e-3 * spec.max())
+            power = spec.max(axis=1) ** 2
+            lines = np.flatnonzero(power >= 1e-3 * power.max())  # within 30 dB of the peak
             lines = lines[lines > 0]
             design = None if n_in == 1 else "hadamard"
             signs = _hadamard(n_in)
