@@ -214,44 +214,46 @@ def test_mission_plant_lmi_controller_within_one_percent_of_riccati_controller()
 
 def test_projected_blocks_equal_the_projected_lmis():
     # the blocks of the structured solver against ga_lmis_np evaluated at random X, Y, gamma
-    from rrrvib.synth.lmi import _EPS, _Projected
     from rrrvib.synth.lmi_blocks import ga_lmis_np
+    from rrrvib.synth.lmi_ipm import ProjectedBlocks
+    from rrrvib.synth.lmi_problem import EPS
     from rrrvib.synth.plant_checks import partition_plant
 
     P, ny, nu = compleib("AC4")
     p = partition_plant(P, ny, nu)
-    pr = _Projected(p)
+    pr = ProjectedBlocks(p)
     m = 2 * pr.nt + 1
     rng = np.random.default_rng(0)
     x = rng.standard_normal(m)
     X, Y = pr.XY(x)
     ref = ga_lmis_np(p, X, Y, x[-1])
-    blocks = pr.ga_blocks(m, gamma_idx=m - 1)
+    blocks = pr.ga_blocks(gamma_idx=m - 1)
     assert len(blocks) == 2
     for blk, L in zip(blocks, ref):
-        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
-    fixed = pr.ga_blocks(m, gamma=0.8)
+        assert np.allclose(blk.value(x), -L - EPS * np.eye(L.shape[0]), atol=1e-12)
+    fixed = pr.ga_blocks(gamma=0.8)
     for blk, L in zip(fixed, ga_lmis_np(p, X, Y, 0.8)):
-        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
+        assert np.allclose(blk.value(x), -L - EPS * np.eye(L.shape[0]), atol=1e-12)
 
 
 def test_joint_margin_block_equals_sgc_lmi():
     # the pair block of the joint margin step against the SGC LMI assembled from its pieces
-    from rrrvib.synth.lmi import _EPS, _joint_hinf_block, _unpack_sym
     from rrrvib.synth.lmi_blocks import sgc_fixed_lyapunov
+    from rrrvib.synth.lmi_ipm import joint_hinf_block, unpack_sym
+    from rrrvib.synth.lmi_problem import EPS
     from rrrvib.synth.plant_checks import partition_plant
 
     P, ny, nu = compleib("AC1")
     p = partition_plant(P, ny, nu)
     n, ncon, nmeas = p.n, p.B2.shape[1], p.C2.shape[0]
     nt, nr, nc = n * (n + 1) // 2, n + ncon, n + nmeas
-    blk = _joint_hinf_block(p, 0.7, nt, 2 * nt)
+    blk = joint_hinf_block(p, 0.7, nt, 2 * nt)
     x = np.random.default_rng(11).standard_normal(2 * nt + nr * nc + 1)
-    X, Y = _unpack_sym(x[:nt], n), _unpack_sym(x[nt:2 * nt], n)
+    X, Y = unpack_sym(x[:nt], n), unpack_sym(x[nt:2 * nt], n)
     W = x[2 * nt:2 * nt + nr * nc].reshape(nr, nc)
     Psi, Pm, Qm = sgc_fixed_lyapunov(p, X, Y, 0.7)
     T = Pm @ W @ Qm.T
-    ref = -(Psi + T + T.T) - _EPS * np.eye(Psi.shape[0])
+    ref = -(Psi + T + T.T) - EPS * np.eye(Psi.shape[0])
     assert np.allclose(blk.value(x), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 

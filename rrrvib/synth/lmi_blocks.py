@@ -1,8 +1,10 @@
-"""The LMI blocks of continuous-time H-infinity output-feedback synthesis, written as in the paper.
+"""The LMIs of H-infinity output-feedback synthesis as numbers: the numpy side of the formulation.
 
 Scherer, Gahinet & Chilali, "Multiobjective output-feedback control via LMI optimization",
-IEEE Trans. Automatic Control 42(7), 1997, 896-911 (SGC below). For a plant with ``D22 = 0``
-the change of controller variables (SGC eq. (28)-(29))::
+IEEE Trans. Automatic Control 42(7), 1997, 896-911 (SGC below), and Gahinet & Apkarian, "A
+linear matrix inequality approach to H-infinity control", Int. J. Robust Nonlinear Control 4
+(1994) 421-448 (GA below). For a plant with ``D22 = 0`` the change of controller variables
+(SGC eq. (28)-(29))::
 
     A(v) = [[A X + B2 Ch,  A + B2 Dh C2],        B(v) = [[B1 + B2 Dh D21],
             [Ah,           Y A + Bh C2 ]]                [Y B1 + Bh D21 ]]
@@ -19,95 +21,17 @@ makes the bounded-real lemma of the closed loop affine in ``v = (X, Y, Ah, Bh, C
 and pole clustering in an LMI region ``{s : L + M s + M^T conj(s) < 0}`` (Chilali & Gahinet,
 "H-infinity design with pole placement constraints: an LMI approach", IEEE TAC 41(3), 1996)
 becomes ``[L_ij X(v) + M_ij A(v) + M_ji A(v)^T]_ij < 0`` (SGC eq. (35)).
+
+This module evaluates those blocks for numbers (the structured interior-point engine builds on
+them); :mod:`rrrvib.synth.lmi_cvxpy` writes the same blocks as cvxpy expressions.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
+import scipy.linalg as sla
 
-__all__ = ["SGCVariables", "sgc_variables", "sgc_affine", "hinf_lmi", "region_lmi",
-           "lmi_regions", "sym", "ga_lmis", "ga_bases", "ga_lmis_np", "sgc_fixed_lyapunov"]
-
-
-@dataclass
-class SGCVariables:
-    """Decision variables of SGC: Lyapunov blocks ``X``, ``Y`` and controller data ``Ah .. Dh``."""
-
-    X: Any
-    Y: Any
-    Ah: Any
-    Bh: Any
-    Ch: Any
-    Dh: Any
-
-
-def sym(M):
-    """The symmetric part of a square cvxpy expression (exact for a symmetric block matrix)."""
-    return 0.5 * (M + M.T)
-
-
-def sgc_variables(n, ncon, nmeas):
-    """Fresh cvxpy variables for a plant of order ``n`` with ``ncon`` controls, ``nmeas`` outputs."""
-    import cvxpy as cp
-
-    return SGCVariables(X=cp.Variable((n, n), symmetric=True, name="X"),
-                        Y=cp.Variable((n, n), symmetric=True, name="Y"),
-                        Ah=cp.Variable((n, n), name="Ah"),
-                        Bh=cp.Variable((n, nmeas), name="Bh"),
-                        Ch=cp.Variable((ncon, n), name="Ch"),
-                        Dh=cp.Variable((ncon, nmeas), name="Dh"))
-
-
-def sgc_affine(p, v):
-    """The affine maps ``A(v), B(v), C(v), D(v), X(v)`` of SGC eq. (28)-(29).
-
-    Parameters
-    ----------
-    p : rrrvib.synth.plant_checks.PlantParts
-        Continuous-time plant blocks with ``D22 = 0``.
-    v : SGCVariables
-
-    Returns
-    -------
-    tuple of cvxpy expressions ``(Av, Bv, Cv, Dv, Xv)``.
-    """
-    import cvxpy as cp
-
-    n = p.n
-    I = np.eye(n)
-    Av = cp.bmat([[p.A @ v.X + p.B2 @ v.Ch, p.A + p.B2 @ v.Dh @ p.C2],
-                  [v.Ah, v.Y @ p.A + v.Bh @ p.C2]])
-    Bv = cp.vstack([p.B1 + p.B2 @ v.Dh @ p.D21, v.Y @ p.B1 + v.Bh @ p.D21])
-    Cv = cp.hstack([p.C1 @ v.X + p.D12 @ v.Ch, p.C1 + p.D12 @ v.Dh @ p.C2])
-    Dv = p.D11 + p.D12 @ v.Dh @ p.D21
-    Xv = cp.bmat([[v.X, I], [I, v.Y]])
-    return Av, Bv, Cv, Dv, Xv
-
-
-def hinf_lmi(Av, Bv, Cv, Dv, gamma):
-    """Left-hand side of the H-infinity LMI of SGC eq. (34); ``< 0`` means ``||T_zw|| < gamma``.
-
-    ``gamma`` may be a number or a cvxpy scalar variable. The result is symmetric.
-    """
-    import cvxpy as cp
-
-    nw, nz = Bv.shape[1], Cv.shape[0]
-    M = cp.bmat([[Av + Av.T, Bv, Cv.T],
-                 [Bv.T, -gamma * np.eye(nw), Dv.T],
-                 [Cv, Dv, -gamma * np.eye(nz)]])
-    return sym(M)
-
-
-def region_lmi(L, M, Av, Xv):
-    """Left-hand side of the pole-region LMI ``[L_ij X(v) + M_ij A(v) + M_ji A(v)^T] < 0``."""
-    import cvxpy as cp
-
-    k = L.shape[0]
-    rows = [[L[i, j] * Xv + M[i, j] * Av + M[j, i] * Av.T for j in range(k)] for i in range(k)]
-    return sym(cp.bmat(rows))
+__all__ = ["lmi_regions", "w_plane_region", "ga_bases", "ga_lmis_np", "sgc_fixed_lyapunov"]
 
 
 def lmi_regions(region, scale=1.0):
@@ -151,66 +75,47 @@ def lmi_regions(region, scale=1.0):
     return out
 
 
-def ga_lmis(p, X, Y, gamma):
-    """Left-hand sides of the two projected H-infinity LMIs of Gahinet & Apkarian (1994).
+def w_plane_region(region, alpha):
+    """Region of the w-plane problem of a discrete plant: ``radius_z`` becomes a disk in ``s``.
 
     Parameters
     ----------
-    p : PlantParts
-        Continuous-time plant with ``D22 = 0``.
-    X, Y : cvxpy symmetric variables (``R`` and ``S`` of the paper).
-    gamma : float or cvxpy scalar.
+    region : dict or None
+        As for :func:`lmi_regions`, plus ``radius_z`` (``|z| <= rho``, ``0 < rho < 1``).
+    alpha : float
+        ``2 / dt`` of the bilinear map ``z = (alpha + s) / (alpha - s)`` [rad/s].
 
     Returns
     -------
-    list of symmetric cvxpy expressions, each ``< 0`` at a feasible point.
-
-    Notes
-    -----
-    Gahinet & Apkarian, "A linear matrix inequality approach to H-infinity control", Int. J.
-    Robust Nonlinear Control 4 (1994) 421-448, Thm 4.3: with ``N_X`` a basis of the null space
-    of ``[B2^T, D12^T]`` and ``N_Y`` of ``[C2, D21]``::
-
-        diag(N_X, I)^T [[A X + X A^T, X C1^T, B1], [C1 X, -g I, D11], [B1^T, D11^T, -g I]]
-                       diag(N_X, I) < 0
-        diag(N_Y, I)^T [[A^T Y + Y A, Y B1, C1^T], [B1^T Y, -g I, D11^T], [C1, D11, -g I]]
-                       diag(N_Y, I) < 0
-
-    together with ``[[X, I], [I, Y]] >= 0``. ``X`` and ``Y`` are the same as in SGC.
+    dict or None
+        The region in ``s``; ``radius_z`` replaced by ``disk_rad_s``, the disk whose diameter
+        joins the images of ``z = -rho`` and ``z = +rho`` (the map sends circles to circles and
+        keeps the real axis).
     """
-    import cvxpy as cp
-
-    import scipy.linalg as sla
-
-    nw, nz = p.B1.shape[1], p.C1.shape[0]
-    out = []
-    NX = sla.null_space(np.hstack([p.B2.T, p.D12.T]))
-    if NX.shape[1]:
-        M = cp.bmat([[p.A @ X + X @ p.A.T, X @ p.C1.T, p.B1],
-                     [p.C1 @ X, -gamma * np.eye(nz), p.D11],
-                     [p.B1.T, p.D11.T, -gamma * np.eye(nw)]])
-        T = sla.block_diag(NX, np.eye(nw))
-        out.append(sym(T.T @ M @ T))
-    NY = sla.null_space(np.hstack([p.C2, p.D21]))
-    if NY.shape[1]:
-        M = cp.bmat([[p.A.T @ Y + Y @ p.A, Y @ p.B1, p.C1.T],
-                     [p.B1.T @ Y, -gamma * np.eye(nw), p.D11.T],
-                     [p.C1, p.D11, -gamma * np.eye(nz)]])
-        T = sla.block_diag(NY, np.eye(nz))
-        out.append(sym(T.T @ M @ T))
-    return out
+    if not region:
+        return region
+    region = dict(region)
+    rho = region.pop("radius_z", None)
+    if rho is not None:
+        rho = float(rho)
+        if not 0.0 < rho < 1.0:
+            raise ValueError(f"region radius_z must lie in (0, 1), got {rho}")
+        s_right = alpha * (rho - 1.0) / (rho + 1.0)      # image of z = +rho
+        s_left = -alpha * (1.0 + rho) / (1.0 - rho)      # image of z = -rho
+        if "disk_rad_s" in region:
+            raise ValueError("region: give either radius_z or disk_rad_s, not both")
+        region["disk_rad_s"] = (-0.5 * (s_right + s_left), 0.5 * (s_right - s_left))
+    return region
 
 
 def ga_bases(p):
     """Orthonormal bases ``N_X`` of ``ker [B2^T, D12^T]`` and ``N_Y`` of ``ker [C2, D21]``."""
-    import scipy.linalg as sla
-
     return (sla.null_space(np.hstack([p.B2.T, p.D12.T])),
             sla.null_space(np.hstack([p.C2, p.D21])))
 
 
 def ga_lmis_np(p, X, Y, gamma, bases=None):
-    """The projected LMIs of :func:`ga_lmis` evaluated for numbers ``X``, ``Y``, ``gamma``.
+    """The projected LMIs of :func:`rrrvib.synth.lmi_cvxpy.ga_lmis` (GA Thm 4.3) evaluated for numbers ``X``, ``Y``, ``gamma``.
 
     Returns the list ``[L_X(X, gamma), L_Y(Y, gamma)]`` (an entry is None when its null space is
     trivial); both are ``< 0`` at a feasible point.
@@ -244,7 +149,7 @@ def ga_lmis_np(p, X, Y, gamma, bases=None):
 def sgc_fixed_lyapunov(p, X, Y, gamma):
     """The H-infinity LMI of SGC eq. (34) for fixed ``X``, ``Y`` as ``Psi + sym(P W Q^T)``.
 
-    With ``W = [[Ah, Bh], [Ch, Dh]]`` the left-hand side of :func:`hinf_lmi` is
+    With ``W = [[Ah, Bh], [Ch, Dh]]`` the left-hand side of :func:`rrrvib.synth.lmi_cvxpy.hinf_lmi` is
     ``Psi + P W Q^T + Q W^T P^T`` where, in the block order ``(x, w, z)``::
 
         P = [[0, B2], [I, 0], [0, 0], [0, D12]],   Q = [[I, 0], [0, C2^T], [0, D21^T], [0, 0]]

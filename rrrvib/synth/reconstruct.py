@@ -10,8 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+from control import StateSpace
 
-__all__ = ["sgc_controller", "loop_shift_controller", "balance_plant", "unscale_controller"]
+from .verify import bilinear_c2d
+
+__all__ = ["sgc_controller", "loop_shift_controller", "balance_plant", "unscale_controller",
+           "lmi_controller"]
+
+#: A w-plane controller pole this close to ``alpha = 2/dt`` (relative) maps to ``z = infinity``.
+_POLE_AT_ALPHA_RTOL = 1e-9
 
 
 def sgc_controller(p, X, Y, Ah, Bh, Ch, Dh):
@@ -180,3 +187,47 @@ def _lqg_balancing(A, B, C):
 def unscale_controller(AK, BK, CK, DK, w0):
     """Undo the frequency scaling ``s = w0 s'``: ``K(s) = K'(s / w0)``."""
     return AK * w0, BK * w0, CK, DK
+
+
+def lmi_controller(ps, vals, w0, D22, alpha=None, dt=None):
+    """The controller of the user's plant from the SGC variables of the scaled problem.
+
+    Parameters
+    ----------
+    ps : PlantParts
+        The scaled continuous-time plant (``D22 = 0``) the LMIs were solved for.
+    vals : dict
+        ``X``, ``Y``, ``Ah``, ``Bh``, ``Ch``, ``Dh``.
+    w0 : float
+        Frequency scale of :func:`balance_plant` [rad/s].
+    D22 : numpy.ndarray
+        ``D22`` of the (continuous or w-plane) plant, undone by :func:`loop_shift_controller`.
+    alpha, dt : float, optional
+        For a discrete plant: ``alpha = 2 / dt`` of the w-plane and the sample time [s].
+
+    Returns
+    -------
+    K : control.StateSpace or None
+        Continuous, or discrete with ``dt`` when ``alpha`` is given; None when the maps fail.
+    poles : numpy.ndarray or None
+        Controller poles in ``s`` (the w-plane for a discrete plant) [rad/s].
+    info : dict
+        Of :func:`sgc_controller`.
+    reason : str
+        Why ``K`` is None ("" otherwise).
+    """
+    (Ak, Bk, Ck, Dk), cinfo = sgc_controller(ps, vals["X"], vals["Y"], vals["Ah"], vals["Bh"],
+                                             vals["Ch"], vals["Dh"])
+    Ak, Bk, Ck, Dk = unscale_controller(Ak, Bk, Ck, Dk, w0)
+    try:
+        Ak, Bk, Ck, Dk = loop_shift_controller(Ak, Bk, Ck, Dk, D22)
+    except ValueError as exc:
+        return None, None, cinfo, str(exc)
+    if not all(np.all(np.isfinite(M)) for M in (Ak, Bk, Ck, Dk)):
+        return None, None, cinfo, "controller reconstruction produced non-finite entries"
+    poles_c = np.linalg.eigvals(Ak) if Ak.size else np.zeros(0)
+    if alpha is None:
+        return StateSpace(Ak, Bk, Ck, Dk), poles_c, cinfo, ""
+    if np.min(np.abs(poles_c - alpha), initial=np.inf) < _POLE_AT_ALPHA_RTOL * alpha:
+        return None, None, cinfo, "controller has a w-plane pole at 2/dt (pole at z = infinity)"
+    return bilinear_c2d(StateSpace(Ak, Bk, Ck, Dk), alpha, dt), poles_c, cinfo, ""
