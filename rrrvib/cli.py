@@ -179,7 +179,7 @@ def main():
       excite    run the force-injection experiments on the digital twin (eq. 10)
       import    turn time series recorded on a real robot into an excitation dataset
       identify  yulewalk filter, FRFs per axis and configuration, fitted models, uncertainty
-      synth     H-infinity compensator by LMI synthesis (cvxpy + Clarabel), verified
+      synth     H-infinity compensator by LMI synthesis (interior-point SDP), verified
       validate  closed-loop checks on the measured FRFs and time-domain experiments on the twin
       run       all stages in a run directory (what `make pipeline` does)
 

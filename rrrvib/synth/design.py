@@ -36,9 +36,9 @@ __all__ = ["SYNTH_DEFAULTS", "synth_config", "DesignResult", "design_compensator
 
 #: Defaults of the ``[synth]`` table; ``configs/default.toml`` holds the same values.
 SYNTH_DEFAULTS: dict = {
-    "solver": "lmi",              # "lmi" (cvxpy + Clarabel) | "riccati" (slycot)
-    "lmi_engine": "auto",         # SDP solver of the LMIs: "clarabel" (cvxpy + Clarabel),
-                                  # "ipm" (rrrvib.synth.sdp), "auto": ipm, Clarabel on failure
+    "solver": "lmi",              # "lmi" (LMIs, lmi_engine below) | "riccati" (slycot)
+    "lmi_engine": "auto",         # SDP solver of the LMIs: "ipm" (rrrvib.synth.sdp), "clarabel"
+                                  # (cvxpy + Clarabel), "auto": ipm, Clarabel for a step it fails
     "backoff": 0.02,              # delivered gamma = (1 + backoff) * optimal gamma
     "method": "discrete",         # "discrete": ZOH plant, w-plane synthesis; "continuous"
     "mode_freq_hz": 28.0,         # hint: the first mode is the pole pair nearest to this

@@ -13,6 +13,15 @@ __all__ = ["hinfsyn", "SOLVERS"]
 
 SOLVERS = ("lmi", "riccati")
 
+#: Relative width of the final gamma bracket of the Riccati bisection; also the tolerance of
+#: the verification of its controller.
+_GAMMA_RTOL = 1e-3
+#: A level passes when the recomputed norm (to ``_NORM_TOL``) is within ``_LEVEL_RTOL`` of it.
+_NORM_TOL = 1e-5
+_LEVEL_RTOL = 1e-4
+#: Largest level tried before the problem is declared infeasible.
+_GAMMA_MAX = 1e8
+
 
 def _balance(P):
     """Diagonal state scaling that balances ``A`` (``scipy.linalg.matrix_balance``)."""
@@ -23,7 +32,7 @@ def _balance(P):
     return ct.ss(A * scale[None, :] / scale[:, None], B / scale[:, None], C * scale[None, :], D)
 
 
-def _riccati_ct(P, nmeas, ncon, backoff, gtol=1e-3):
+def _riccati_ct(P, nmeas, ncon, backoff, gtol=_GAMMA_RTOL):
     """slycot ``sb10fd`` with a bisection on gamma.
 
     A level passes when ``sb10fd`` returns a controller, the closed loop is stable and its
@@ -50,16 +59,16 @@ def _riccati_ct(P, nmeas, ncon, backoff, gtol=1e-3):
             return None
         if CL.nstates and np.max(np.linalg.eigvals(CL.A).real) >= 0:
             return None
-        if hinf_norm(CL, tol=1e-5)[0] > g * (1.0 + 1e-4):
+        if hinf_norm(CL, tol=_NORM_TOL)[0] > g * (1.0 + _LEVEL_RTOL):
             return None
         return K
 
     hi = 1.0
     while attempt(hi) is None:
         hi *= 4.0
-        if hi > 1e8:
+        if hi > _GAMMA_MAX:
             raise SynthesisError("infeasible", "slycot sb10fd found no stabilising H-infinity "
-                                 "controller up to gamma = 1e8")
+                                 f"controller up to gamma = {_GAMMA_MAX:g}")
     lo = 0.0
     if hi == 1.0:
         lo = 0.5
@@ -91,11 +100,13 @@ def hinfsyn(P, nmeas: int, ncon: int, *, solver: str = "lmi", backoff: float = 0
         ``ncon`` inputs controls.
     nmeas, ncon : int
     solver : {"lmi", "riccati"}
-        ``"lmi"``: :func:`rrrvib.synth.lmi.hinfsyn_lmi` (cvxpy + Clarabel). ``"riccati"``:
-        slycot ``sb10fd`` on the state-balanced plant, bisection on gamma with closed-loop
-        stability and the recomputed norm as the test (relative tolerance 1e-3), controller at the backed-off level;
-        a discrete plant is solved in the w-plane (``z = (1 + w dt/2)/(1 - w dt/2)``), which
-        preserves stability and the H-infinity norm, and the controller is mapped back.
+        ``"lmi"``: :func:`rrrvib.synth.lmi.hinfsyn_lmi` (its ``engine``, by default the
+        structured interior-point solver with cvxpy + Clarabel for a step it fails).
+        ``"riccati"``: slycot ``sb10fd`` on the state-balanced plant, bisection on gamma with
+        closed-loop stability and the recomputed norm as the test (relative tolerance
+        :data:`_GAMMA_RTOL`), controller at the backed-off level; a discrete plant is solved in
+        the w-plane (``z = (1 + w dt/2)/(1 - w dt/2)``), which preserves stability and the
+        H-infinity norm, and the controller is mapped back.
     backoff : float
         Relative distance of the delivered controller's level above the optimal gamma; a
         controller at the optimum is badly conditioned.
@@ -134,7 +145,7 @@ def hinfsyn(P, nmeas: int, ncon: int, *, solver: str = "lmi", backoff: float = 0
         K = bilinear_c2d(Kw, alpha, dt)
     else:
         K, gam, gam_opt = _riccati_ct(P, nmeas, ncon, backoff)
-    rec = verify_controller(P, K, nmeas, ncon, gam, rtol=1e-3)
+    rec = verify_controller(P, K, nmeas, ncon, gam, rtol=_GAMMA_RTOL)
     if not rec["ok"]:
         raise SynthesisError("verification", f"riccati controller rejected: {rec['reason']}")
     CL = closed_loop(P, K, nmeas, ncon)

@@ -38,6 +38,9 @@ __all__ = ["LMIBlock", "SDPFailure", "SDPResult", "solve_sdp"]
 #: Relative dual residual accepted when the gap and the primal residual are small but the
 #: dual iterate stagnates (the primal point ``x`` is then still feasible and near optimal).
 _DINF_ACCEPT = 1e-2
+#: Diagonal shift, relative to the largest diagonal entry, of a Schur complement that is not
+#: numerically positive definite.
+_SCHUR_REG = 1e-12
 
 
 class SDPFailure(RuntimeError):
@@ -274,10 +277,10 @@ def solve_sdp(c, blocks, *, tol=1e-8, maxit=60, x0=None, level=None, verbose=Fal
         raise SDPFailure(str(exc)) from None
 
 
-def _cho_inplace(M):
-    """Lower Cholesky factor of ``M`` (its lower triangle) overwriting ``M``, in the form of
+def _cho(M):
+    """Lower Cholesky factor of ``M`` from its lower triangle, in the form of
     ``scipy.linalg.cho_factor``; None when ``M`` is not positive definite."""
-    L, info = _potrf(M, lower=1, overwrite_a=1, clean=0)
+    L, info = _potrf(M, lower=1, overwrite_a=0, clean=0)
     if info > 0:
         return None
     if info < 0:
@@ -338,18 +341,15 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, level, verbose):
             LiZ = [_inv_chol(Zj) for Zj in Z]
             Si = [Li.T @ Li for Li in LiS]
 
-            def schur():
-                M = np.zeros((m, m))
-                for b, Sij, Zj in zip(blocks, Si, Z):
-                    b.schur(Sij, Zj, M)
-                return M
-
-            # factorised in place; M is formed again in the (rare) case of a regularised retry
-            cf = _cho_inplace(schur())
+            M = np.zeros((m, m))
+            for b, Sij, Zj in zip(blocks, Si, Z):
+                b.schur(Sij, Zj, M)
+            # M is C-ordered: LAPACK factorises a Fortran copy and M survives a failure, for
+            # the (rare) regularised retry
+            cf = _cho(M)
             if cf is None:
-                M = schur()
-                M += 1e-12 * np.max(np.abs(np.diag(M))) * np.eye(m)
-                cf = _cho_inplace(M)
+                M += _SCHUR_REG * np.max(np.abs(np.diag(M))) * np.eye(m)
+                cf = _cho(M)
                 if cf is None:
                     raise _Stop(f"Schur complement not positive definite at iteration {it}",
                                 acceptable)
