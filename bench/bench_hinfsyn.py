@@ -10,14 +10,17 @@ closed-loop norm of its controller recomputed by :func:`rrrvib.synth.hinf_norm`;
 discrete design plant the w-plane ``sb10fd`` bisection of :func:`rrrvib.synth.hinf.hinfsyn`
 (its optimum ``gamma_opt``, verified). ``gamma_lmi`` is the LMI optimum ``info["gamma_lmi"]``.
 
-``python bench/bench_hinfsyn.py [--clarabel]`` prints a Markdown table; ``--clarabel`` also
-times the previous all-Clarabel route (about a minute on the design plant).
+``python bench/bench_hinfsyn.py [--clarabel] [--repeat N]`` prints a Markdown table; times are
+the median of ``N`` calls (default 3) after one warm-up call (numba's cached kernel loads once
+per process); ``--clarabel`` also times the all-Clarabel route (about a minute on the design
+plant).
 """
 
 import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -68,6 +71,16 @@ def design_plant(ident_path=IDENT, config=CONFIG):
     return gp, 1, 1, src
 
 
+def _median_time(fn, repeat):
+    """``(result of the last call, median wall time [s])`` of ``repeat`` calls of ``fn()``."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times)
+
+
 def _riccati(P, ny, nu):
     t0 = time.perf_counter()
     try:
@@ -85,24 +98,25 @@ def _riccati(P, ny, nu):
     return g, time.perf_counter() - t0, ""
 
 
-def _lmi(P, ny, nu, engine):
-    t0 = time.perf_counter()
-    _, _, gam, info = hinfsyn_lmi(P, ny, nu, engine=engine)
-    return info, gam, time.perf_counter() - t0
+def _lmi(P, ny, nu, engine, repeat=1):
+    (_, _, gam, info), t = _median_time(lambda: hinfsyn_lmi(P, ny, nu, engine=engine), repeat)
+    return info, gam, t
 
 
-def run(out=None, clarabel=False):
+def run(out=None, clarabel=False, repeat=3):
     """Time both routes on every plant; returns ``{"rows": [...], "threads": ...}``.
 
-    ``out``: optional path; the Markdown table is written there.
+    ``out``: optional path; the Markdown table is written there. ``repeat``: calls per plant
+    and route, the median reported.
     """
     plants = [(n,) + compleib_plant(n) for n in ("AC4", "EB1", "PSM")]
     gp, ny, nu, src = design_plant()
     plants.append((f"design ({src})", gp, ny, nu))
+    _lmi(*plants[0][1:], "auto")          # warm-up: numba's cached kernel
     rows = []
     for name, P, ny, nu in plants:
-        g_r, t_r, err = _riccati(P, ny, nu)
-        info, gam, t_l = _lmi(P, ny, nu, "auto")
+        (g_r, _, err), t_r = _median_time(lambda: _riccati(P, ny, nu), repeat)
+        info, gam, t_l = _lmi(P, ny, nu, "auto", repeat)
         row = {"plant": name, "n": int(P.nstates), "dt": float(P.dt or 0.0),
                "gamma_lmi": float(info["gamma_lmi"]), "gamma_delivered": float(gam),
                "gamma_riccati": g_r, "riccati_error": err,
@@ -141,7 +155,8 @@ def table(res):
 
 
 if __name__ == "__main__":
-    res = run(clarabel="--clarabel" in sys.argv)
+    n_rep = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 3
+    res = run(clarabel="--clarabel" in sys.argv, repeat=n_rep)
     print(table(res))
     for r in res["rows"]:
         print(r["plant"], ", ".join(f"{s['step']}[{s['engine']}] {s['iterations'] or '-'} it "
