@@ -277,3 +277,45 @@ def test_compleib_rea3_large_gamma_by_ipm_alone():
     assert info["gamma_lmi"] == pytest.approx(74.2515, rel=1e-4)
     assert gam == pytest.approx(74.2513, rel=1e-3)
     assert [s["step"] for s in info["steps"]] == ["gamma", "size", "margin", "controller"]
+
+
+def test_failed_step_goes_to_the_next_engine(monkeypatch):
+    # the IPM "fails" its size step: that step alone is solved by Clarabel, and the margin and
+    # controller steps return to the IPM (the first engine of the list)
+    from rrrvib.synth.lmi_ipm import IPMEngine
+    from rrrvib.synth.lmi_problem import FAILED, StepResult
+
+    real = IPMEngine.solve
+
+    def no_size(self, step):
+        if step.kind == "size":
+            return StepResult(step, self.name, FAILED, "no convergence: forced")
+        return real(self, step)
+
+    monkeypatch.setattr(IPMEngine, "solve", no_size)
+    P, ny, nu = compleib("AC4")
+    K, _, gam, info = hinfsyn_lmi(P, ny, nu)
+    check_result(P, ny, nu, K, gam, info)
+    seq = [(s["step"], s["engine"], s["status"]) for s in info["steps"]]
+    assert seq[:3] == [("gamma", "ipm", "optimal"), ("size", "ipm", "failed"),
+                       ("size", "clarabel", "optimal")]
+    assert [s[:2] for s in seq[3:]] == [("margin", "ipm"), ("controller", "ipm")]
+    assert info["gamma_lmi"] == pytest.approx(0.55729, rel=1e-4)
+    with pytest.raises(SynthesisError, match="size step at gamma") as e:
+        hinfsyn_lmi(P, ny, nu, engine="ipm")
+    assert e.value.kind == "solver"
+
+
+def test_engine_status_maps():
+    from rrrvib.synth.lmi_cvxpy import ClarabelEngine
+    from rrrvib.synth.lmi_ipm import IPMEngine
+    from rrrvib.synth.lmi_problem import FAILED, INFEASIBLE, OPTIMAL
+    from rrrvib.synth.plant_checks import partition_plant
+
+    p = partition_plant(*compleib("AC4"))
+    cl, ipm = ClarabelEngine(p), IPMEngine(p)
+    assert [cl.status(s) for s in ("optimal_inaccurate", "infeasible_inaccurate",
+                                   "solver_error", "something new")] == \
+        [OPTIMAL, INFEASIBLE, FAILED, FAILED]
+    assert [ipm.status(s) for s in ("converged", "not strictly feasible", "no convergence")] == \
+        [OPTIMAL, INFEASIBLE, FAILED]

@@ -152,9 +152,9 @@ class ClarabelEngine(LMIEngine):
     """The steps by cvxpy + Clarabel, with certificates of infeasibility.
 
     Without a pole region the ``gamma`` and ``size`` steps use the projected LMIs of
-    :func:`ga_lmis`, whose cones are smaller; ``margin`` (joint or not) always uses the SGC
-    variables, which the controller formula needs, and so does every step with a pole region.
-    The fixed-``X, Y`` ``controller`` step is not offered (the margin step delivers ``Ah .. Dh``).
+    :func:`ga_lmis`, whose cones are smaller; the margin step is offered only as the ``joint``
+    one, on the SGC variables, which the controller formula needs (and so is every step with a
+    pole region): it delivers ``Ah .. Dh``, and no fixed-``X, Y`` ``controller`` step is needed.
 
     Parameters
     ----------
@@ -176,7 +176,7 @@ class ClarabelEngine(LMIEngine):
         self.solver_opts = dict(solver_opts or {})
 
     def supports(self, step):
-        return step.kind != "controller"
+        return step.kind in ("gamma", "size") or (step.kind == "margin" and step.joint)
 
     def solve(self, step):
         import cvxpy as cp   # only on this route: the import alone takes about a second
