@@ -41,6 +41,11 @@ _DINF_ACCEPT = 1e-2
 #: Diagonal shift, relative to the largest diagonal entry, of a Schur complement that is not
 #: numerically positive definite.
 _SCHUR_REG = 1e-12
+#: An iteration whose relative gap is above this fraction of the best so far has stalled.
+_STALL_RATIO = 0.7
+#: Divergence: ``mu`` or ``|x|`` beyond these.
+_MU_DIVERGED = 1e14
+_X_DIVERGED = 1e9
 
 
 class SDPFailure(RuntimeError):
@@ -327,14 +332,14 @@ def _iterate(c, blocks, x, Fx, S, Z, N, nF0, nc, tol, maxit, level, verbose):
             if (rel_gap < max(10.0 * tol, 1e-6) and pinf < tol and dinf < _DINF_ACCEPT
                     and obj_err < max(10.0 * tol, 1e-6) and not undecided):
                 acceptable = res
-            if rel_gap > 0.7 * last_gap:
+            if rel_gap > _STALL_RATIO * last_gap:
                 stall += 1
             else:
                 stall = 0
             last_gap = min(last_gap, rel_gap)
             if acceptable is not None and stall >= 1:
                 return acceptable
-            if not np.isfinite(mu) or mu > 1e14 or np.linalg.norm(x) > 1e9:
+            if not np.isfinite(mu) or mu > _MU_DIVERGED or np.linalg.norm(x) > _X_DIVERGED:
                 raise _Stop(f"divergence at iteration {it} (mu = {mu:.3g})", acceptable)
             # inverse Cholesky factors of S and Z, shared by S^-1 and both step lengths
             LiS = [_inv_chol(Sj) for Sj in S]
