@@ -214,44 +214,46 @@ def test_mission_plant_lmi_controller_within_one_percent_of_riccati_controller()
 
 def test_projected_blocks_equal_the_projected_lmis():
     # the blocks of the structured solver against ga_lmis_np evaluated at random X, Y, gamma
-    from rrrvib.synth.lmi import _EPS, _Projected
     from rrrvib.synth.lmi_blocks import ga_lmis_np
+    from rrrvib.synth.lmi_ipm import ProjectedBlocks
+    from rrrvib.synth.lmi_problem import EPS
     from rrrvib.synth.plant_checks import partition_plant
 
     P, ny, nu = compleib("AC4")
     p = partition_plant(P, ny, nu)
-    pr = _Projected(p)
+    pr = ProjectedBlocks(p)
     m = 2 * pr.nt + 1
     rng = np.random.default_rng(0)
     x = rng.standard_normal(m)
     X, Y = pr.XY(x)
     ref = ga_lmis_np(p, X, Y, x[-1])
-    blocks = pr.ga_blocks(m, gamma_idx=m - 1)
+    blocks = pr.ga_blocks(gamma_idx=m - 1)
     assert len(blocks) == 2
     for blk, L in zip(blocks, ref):
-        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
-    fixed = pr.ga_blocks(m, gamma=0.8)
+        assert np.allclose(blk.value(x), -L - EPS * np.eye(L.shape[0]), atol=1e-12)
+    fixed = pr.ga_blocks(gamma=0.8)
     for blk, L in zip(fixed, ga_lmis_np(p, X, Y, 0.8)):
-        assert np.allclose(blk.value(x), -L - _EPS * np.eye(L.shape[0]), atol=1e-12)
+        assert np.allclose(blk.value(x), -L - EPS * np.eye(L.shape[0]), atol=1e-12)
 
 
 def test_joint_margin_block_equals_sgc_lmi():
     # the pair block of the joint margin step against the SGC LMI assembled from its pieces
-    from rrrvib.synth.lmi import _EPS, _joint_hinf_block, _unpack_sym
     from rrrvib.synth.lmi_blocks import sgc_fixed_lyapunov
+    from rrrvib.synth.lmi_ipm import joint_hinf_block, unpack_sym
+    from rrrvib.synth.lmi_problem import EPS
     from rrrvib.synth.plant_checks import partition_plant
 
     P, ny, nu = compleib("AC1")
     p = partition_plant(P, ny, nu)
     n, ncon, nmeas = p.n, p.B2.shape[1], p.C2.shape[0]
     nt, nr, nc = n * (n + 1) // 2, n + ncon, n + nmeas
-    blk = _joint_hinf_block(p, 0.7, nt, 2 * nt)
+    blk = joint_hinf_block(p, 0.7, nt, 2 * nt)
     x = np.random.default_rng(11).standard_normal(2 * nt + nr * nc + 1)
-    X, Y = _unpack_sym(x[:nt], n), _unpack_sym(x[nt:2 * nt], n)
+    X, Y = unpack_sym(x[:nt], n), unpack_sym(x[nt:2 * nt], n)
     W = x[2 * nt:2 * nt + nr * nc].reshape(nr, nc)
     Psi, Pm, Qm = sgc_fixed_lyapunov(p, X, Y, 0.7)
     T = Pm @ W @ Qm.T
-    ref = -(Psi + T + T.T) - _EPS * np.eye(Psi.shape[0])
+    ref = -(Psi + T + T.T) - EPS * np.eye(Psi.shape[0])
     assert np.allclose(blk.value(x), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
@@ -275,3 +277,45 @@ def test_compleib_rea3_large_gamma_by_ipm_alone():
     assert info["gamma_lmi"] == pytest.approx(74.2515, rel=1e-4)
     assert gam == pytest.approx(74.2513, rel=1e-3)
     assert [s["step"] for s in info["steps"]] == ["gamma", "size", "margin", "controller"]
+
+
+def test_failed_step_goes_to_the_next_engine(monkeypatch):
+    # the IPM "fails" its size step: that step alone is solved by Clarabel, and the margin and
+    # controller steps return to the IPM (the first engine of the list)
+    from rrrvib.synth.lmi_ipm import IPMEngine
+    from rrrvib.synth.lmi_problem import FAILED, StepResult
+
+    real = IPMEngine.solve
+
+    def no_size(self, step):
+        if step.kind == "size":
+            return StepResult(step, self.name, FAILED, "no convergence: forced")
+        return real(self, step)
+
+    monkeypatch.setattr(IPMEngine, "solve", no_size)
+    P, ny, nu = compleib("AC4")
+    K, _, gam, info = hinfsyn_lmi(P, ny, nu)
+    check_result(P, ny, nu, K, gam, info)
+    seq = [(s["step"], s["engine"], s["status"]) for s in info["steps"]]
+    assert seq[:3] == [("gamma", "ipm", "optimal"), ("size", "ipm", "failed"),
+                       ("size", "clarabel", "optimal")]
+    assert [s[:2] for s in seq[3:]] == [("margin", "ipm"), ("controller", "ipm")]
+    assert info["gamma_lmi"] == pytest.approx(0.55729, rel=1e-4)
+    with pytest.raises(SynthesisError, match="size step at gamma") as e:
+        hinfsyn_lmi(P, ny, nu, engine="ipm")
+    assert e.value.kind == "solver"
+
+
+def test_engine_status_maps():
+    from rrrvib.synth.lmi_cvxpy import ClarabelEngine
+    from rrrvib.synth.lmi_ipm import IPMEngine
+    from rrrvib.synth.lmi_problem import FAILED, INFEASIBLE, OPTIMAL
+    from rrrvib.synth.plant_checks import partition_plant
+
+    p = partition_plant(*compleib("AC4"))
+    cl, ipm = ClarabelEngine(p), IPMEngine(p)
+    assert [cl.status(s) for s in ("optimal_inaccurate", "infeasible_inaccurate",
+                                   "solver_error", "something new")] == \
+        [OPTIMAL, INFEASIBLE, FAILED, FAILED]
+    assert [ipm.status(s) for s in ("converged", "not strictly feasible", "no convergence")] == \
+        [OPTIMAL, INFEASIBLE, FAILED]
