@@ -63,7 +63,7 @@ bench: $(INSTALLED)
 	$(BIN)/python bench/run_all.py
 
 golden: $(INSTALLED)
-	$(BIN)/python -m rrrvib.golden --write
+	$(BIN)/python tools/golden.py --write
 
 clean:
 	rm -rf runs

@@ -3,7 +3,7 @@
 Plants: the COMPleib examples of ``tests/data/compleib`` and the generalized plant of the
 default pipeline's vibration-compensator design (order 28, discrete 1 kHz), built from
 ``bench/_run/ident.h5`` (written by ``bench/run_all.py``) when it exists, else from
-:mod:`rrrvib.synth.testplant`.
+:mod:`tests/plants.py <plants>`.
 
 Riccati: ``control.hinfsyn`` (slycot ``sb10ad``) for the continuous COMPleib plants, the
 closed-loop norm of its controller recomputed by :func:`rrrvib.synth.hinf_norm`; for the
@@ -26,10 +26,13 @@ from pathlib import Path  # noqa: E402
 import control as ct  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rrrvib.synth import hinf_norm, hinfsyn_lmi, testplant  # noqa: E402
+from rrrvib.synth import hinf_norm, hinfsyn_lmi  # noqa: E402
 from rrrvib.synth.verify import closed_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+import plants as test_plants  # noqa: E402  (tests/plants.py)
+
 COMPLEIB = ROOT / "tests" / "data" / "compleib"
 # written by bench/run_all.py; RRRVIB_BENCH_IDENT names another identification
 IDENT = Path(os.environ.get("RRRVIB_BENCH_IDENT",
@@ -38,7 +41,7 @@ CONFIG = ROOT / "configs" / "default.toml"
 
 
 def compleib_plant(name):
-    return testplant.compleib_plant(COMPLEIB / f"{name}.mat")
+    return test_plants.compleib_plant(COMPLEIB / f"{name}.mat")
 
 
 def design_plant(ident_path=IDENT, config=CONFIG):
@@ -51,19 +54,17 @@ def design_plant(ident_path=IDENT, config=CONFIG):
 
     cfg = synth_axes(load_config(config)[0])[1]
     if Path(ident_path).exists():
-        from rrrvib.synth.stage import _tf, read_input
-        art = read_input(ident_path)
-        fs = float(art.get("fs_hz"))
-        F_ba = (np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float))
-        axes = [str(a) for a in np.atleast_1d(art.get("axes"))]
-        axis = "y" if "y" in axes else axes[0]
-        G, W_m = _tf(art, f"nominal/{axis}"), _tf(art, f"uncertainty/{axis}")
+        from rrrvib.io.ident_file import read_ident
+        ident = read_ident(ident_path, only=())
+        fs, F_ba = ident.fs_hz, ident.F_ba
+        axis = "y" if "y" in ident.axes else ident.axes[0]
+        G, W_m = ident.models[axis].G_nom, ident.models[axis].W_m
         src = f"{Path(ident_path).name} axis {axis}"
     else:
-        from rrrvib.synth import testplant as tp
         fs = 1000.0
-        G, F_ba, W_m = tp.tip_plant(), tp.bandpass_ba(fs), tp.representative_uncertainty_weight()
-        src = "testplant"
+        G, F_ba = test_plants.tip_plant(), test_plants.bandpass_ba(fs)
+        W_m = test_plants.representative_uncertainty_weight()
+        src = "test plant"
     gp, _ = generalized_plant(G, F_ba, W_m, fs, cfg)
     return gp, 1, 1, src
 

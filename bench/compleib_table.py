@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DIR = ROOT / "tests" / "data" / "compleib"
+sys.path.insert(0, str(ROOT / "tests"))  # the test plants: tests/plants.py
 OUT = Path(__file__).resolve().parent / "compleib_results.json"
 
 
@@ -63,7 +64,7 @@ def _closed_loop_figures(P, K, ny, nu):
 def slycot_child(path):
     """Run in the subprocess: ``control.hinfsyn`` on one plant, one JSON line on stdout."""
     import control as ct
-    from rrrvib.synth.testplant import compleib_plant
+    from plants import compleib_plant
 
     P, ny, nu = compleib_plant(path)
     t0 = time.perf_counter()
@@ -103,7 +104,7 @@ def run_lmi(path):
     from rrrvib.synth import SynthesisError, hinfsyn_lmi
     from rrrvib.synth.plant_checks import partition_plant, unstabilizable_modes, \
         undetectable_modes
-    from rrrvib.synth.testplant import compleib_plant
+    from plants import compleib_plant
 
     P, ny, nu = compleib_plant(path)
     parts = partition_plant(P, ny, nu)

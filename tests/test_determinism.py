@@ -13,16 +13,9 @@ import sys
 import h5py
 import numpy as np
 import pytest
+from conftest import excite_toml
 
-CONFIG = """seed = 11
-
-[excite]
-axes = ["y"]
-duration_s = 3.0
-warmup_s = 0.5
-q2_grid_rad = [0.6]
-q3_grid_rad = [-1.2, -0.6]
-"""
+CONFIG = excite_toml(11, 3.0, [-1.2, -0.6])
 
 #: Root attributes that legitimately differ between runs.
 VOLATILE = {"created_utc", "inputs_sha256"}

@@ -9,10 +9,9 @@ import scipy.io
 import scipy.signal as sps
 
 from rrrvib.synth.design import design_compensator
-from rrrvib.synth.export import (export_mat, export_sos_json, mat_dict, sos_dict, sos_filter,
-                                 ss_to_zpk)
+from rrrvib.synth.export import export_mat, export_sos_json, sos_filter, ss_to_zpk
 from rrrvib.synth.plots import plot_open_loop, plot_sensitivity
-from rrrvib.synth.testplant import bandpass_ba, representative_uncertainty_weight, tip_plant
+from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
 
 FS = 1000.0
 

@@ -24,9 +24,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rrrvib.errors import RrrvibError
-from rrrvib.excite.stage import dataset_tree, read_excite, run_import
+from rrrvib.excite.stage import run_import
+from rrrvib.io import excite_file
+from rrrvib.io.excite_file import read_excite
+from rrrvib.io.synth_file import read_synth
 from rrrvib.io.artifact import read_artifact, write_artifact
-from rrrvib.validate.stage import read_input as read_validate_input
 
 MIN_EXAMPLES = 200
 N_EXAMPLES = 220
@@ -47,7 +49,7 @@ def _tf_rows(rng, n_rows, order):
 
 def excite_tree(rng):
     shape = (2, 1, 64, 3)
-    return dataset_tree({"fs_hz": 1000.0, "axes": ["y"], "q_config_rad": rng.normal(size=(2, 3)),
+    return excite_file.excite_tree({"fs_hz": 1000.0, "axes": ["y"], "q_config_rad": rng.normal(size=(2, 3)),
                          "force_3_n": rng.normal(size=shape), "accel_3_m_s2": rng.normal(size=shape),
                          "encoder_rad": rng.normal(size=shape), "counts_per_rev": 4096}, "fuzz")
 
@@ -80,9 +82,8 @@ def synth_tree(rng):
     num, den = _tf_rows(rng, 1, 4)
     n1, d1 = _tf_rows(rng, 1, 2)
     verified = {"verified": True, "verification_json": json.dumps({"loop_stable": True})}
-    return {"fs_hz": np.float64(1000.0), "axes": np.array(["y"]), "q_config_rad": rng.normal(size=(2, 3)),
+    return {"fs_hz": np.float64(1000.0), "axes": np.array(["y"]),
             "filter": {"b": rng.normal(size=3), "a": np.array([1.0, -0.5, 0.1])},
-            "frf": _frf(rng), "frf_axes": np.array(["y"]),
             "controller": {"y": {"@attrs": verified, "discrete": _ss(rng), "implemented": _ss(rng, 3),
                                  "gamma": np.float64(1.2)}},
             "plant": {"y": {"nominal": {"num": num[0], "den": den[0]},
@@ -96,13 +97,13 @@ def validate_tree_(rng):
 BUILDERS = {"excite": excite_tree, "identify": identify_tree, "synth": synth_tree,
             "validate": validate_tree_}
 
-#: One reader per stage artifact. ``read_excite`` is ``read_artifact(path, "excite")``, and the
-#: validate stage's reader runs ``read_artifact(path, "synth")`` before its own checks (the
-#: verification record, the state-space models), so it stands for the synth artifact.
+#: One reader per stage artifact. ``read_excite`` is ``read_artifact(path, "excite")``, and
+#: ``read_synth`` runs ``read_artifact(path, "synth")`` before the design's own checks (the
+#: verification record, the state-space models).
 READERS = {
     "read_excite": ("excite", read_excite),
     "read_artifact(identify)": ("identify", lambda p: read_artifact(p, "identify")),
-    "validate.read_input (read_artifact(synth) + design)": ("synth", read_validate_input),
+    "read_synth (read_artifact(synth) + design)": ("synth", read_synth),
     "read_artifact(validate)": ("validate", lambda p: read_artifact(p, "validate")),
 }
 

@@ -12,7 +12,6 @@ import hashlib
 import json
 import os
 import shutil
-import stat
 
 import control as ct
 import h5py
@@ -21,23 +20,13 @@ import pytest
 import scipy.io
 import scipy.signal as sps
 from click.testing import CliRunner
+from conftest import excite_toml, read_only
 
 from rrrvib.cli import main
-from rrrvib.excite.stage import read_excite
+from rrrvib.io.excite_file import read_excite
 from rrrvib.pipeline import write_stamps
 
-TINY = """seed = 7
-
-[excite]
-axes = ["y"]
-duration_s = 4.0
-warmup_s = 0.5
-q2_grid_rad = [0.6]
-q3_grid_rad = [-1.2]
-
-[synth]
-solver = "riccati"
-"""
+TINY = excite_toml(7, 4.0, [-1.2]) + '\n[synth]\nsolver = "riccati"\n'
 
 OLD = b"an earlier output that must survive\n"
 
@@ -242,14 +231,9 @@ def test_unwritable_output(chain, tmp_path, cmd):
 def test_read_only_directory(chain, tmp_path):
     d = tmp_path / "ro"
     d.mkdir()
-    d.chmod(stat.S_IRUSR | stat.S_IXUSR)
-    try:
-        if os.access(d, os.W_OK):
-            pytest.skip("privileged user: directory modes do not apply (see test_unwritable_output)")
+    with read_only(d):  # (privileged users: see test_unwritable_output)
         expect_failure(("identify", chain["excite"], "-o", d / "i.h5"), [d], d / "i.h5",
                        f"output directory {d} is not writable")
-    finally:
-        d.chmod(stat.S_IRWXU)
     assert os.listdir(d) == []
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from rrrvib.synth import SynthesisError, hinf_norm, hinfsyn_lmi, verify_controller
-from rrrvib.synth.testplant import compleib_plant
+from plants import compleib_plant
 from rrrvib.synth.verify import closed_loop
 
 DATA = Path(__file__).parent / "data" / "compleib"
@@ -196,7 +196,7 @@ def test_clarabel_engine_agrees_with_ipm():
 
 def test_mission_plant_lmi_controller_within_one_percent_of_riccati_controller():
     """The vibration-compensator problem (discrete, 1 kHz): achieved norms of both routes."""
-    from rrrvib.synth import testplant as tp
+    import plants as tp
     from rrrvib.synth.design import generalized_plant
     from rrrvib.synth.hinf import hinfsyn
 

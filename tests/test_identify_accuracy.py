@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from rrrvib import golden
+import golden
 from rrrvib.config import load_config
-from rrrvib.excite.stage import read_excite
+from rrrvib.io.excite_file import read_excite
 from rrrvib.robot.params import TwinParams
 from rrrvib.sim.linearize import linearize
 

@@ -8,7 +8,7 @@ from click.testing import CliRunner
 from rrrvib.cli import main
 from rrrvib.errors import DataFormatError
 from rrrvib.excite.importer import import_manifest
-from rrrvib.excite.stage import read_excite
+from rrrvib.io.excite_file import read_excite
 
 FS = 500.0
 

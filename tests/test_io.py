@@ -2,14 +2,14 @@
 
 import json
 import os
-import stat
 
 import h5py
 import numpy as np
 import pytest
+from conftest import read_only
 
 from rrrvib.errors import DataFormatError, OutputError, ProvenanceError
-from rrrvib.excite.stage import dataset_tree, read_excite
+from rrrvib.io.excite_file import excite_tree, read_excite
 from rrrvib.io.artifact import read_artifact, write_artifact
 from rrrvib.io.provenance import FORMAT_VERSION, file_sha256
 
@@ -23,7 +23,7 @@ def small_result(n=256, n_cfg=2, axes=("y", "z"), seed=0):
 
 
 def write_small(path, **kw):
-    return write_artifact(path, "excite", dataset_tree(small_result(**kw), "test"),
+    return write_artifact(path, "excite", excite_tree(small_result(**kw), "test"),
                           config_text="seed = 1\n", seed=1, force=True)
 
 
@@ -32,7 +32,7 @@ def test_round_trip_and_provenance(tmp_path):
     src.write_bytes(b"abc")
     out = tmp_path / "e.h5"
     res = small_result()
-    write_artifact(out, "excite", dataset_tree(res, "test"), config_text="seed = 1\n", seed=1,
+    write_artifact(out, "excite", excite_tree(res, "test"), config_text="seed = 1\n", seed=1,
                    inputs={"raw": src})
     art = read_excite(out)
     np.testing.assert_array_equal(art.get("excite/accel_3_m_s2"), res["accel_3_m_s2"])
@@ -52,7 +52,7 @@ def test_existing_output_untouched_without_force(tmp_path):
     write_small(out)
     before = out.read_bytes()
     with pytest.raises(OutputError, match="exists"):
-        write_artifact(out, "excite", dataset_tree(small_result(seed=3), "t"), config_text="",
+        write_artifact(out, "excite", excite_tree(small_result(seed=3), "t"), config_text="",
                        seed=0)
     assert out.read_bytes() == before
 
@@ -61,7 +61,7 @@ def test_failed_write_leaves_old_file_and_no_temp(tmp_path):
     out = tmp_path / "e.h5"
     write_small(out)
     before = out.read_bytes()
-    bad = dataset_tree(small_result(), "t")
+    bad = excite_tree(small_result(), "t")
     bad["excite"]["accel_3_m_s2"][0, 0, 5, 1] = np.nan
     with pytest.raises(DataFormatError, match="NaN"):
         write_artifact(out, "excite", bad, config_text="", seed=0, force=True)
@@ -72,14 +72,8 @@ def test_failed_write_leaves_old_file_and_no_temp(tmp_path):
 def test_unwritable_directory(tmp_path):
     d = tmp_path / "ro"
     d.mkdir()
-    d.chmod(stat.S_IRUSR | stat.S_IXUSR)
-    try:
-        if os.access(d, os.W_OK):
-            pytest.skip("running with privileges that ignore directory permissions")
-        with pytest.raises(OutputError, match="not writable"):
-            write_small(d / "e.h5")
-    finally:
-        d.chmod(stat.S_IRWXU)
+    with read_only(d), pytest.raises(OutputError, match="not writable"):
+        write_small(d / "e.h5")
 
 
 @pytest.mark.parametrize("mutate, message", [
@@ -178,17 +172,17 @@ def test_input_changed_while_the_stage_ran_is_refused_and_nothing_written(tmp_pa
     out = tmp_path / "out.h5"
     write_small(src, n=64, seed=5)  # replaced after the read
     with pytest.raises(ProvenanceError, match="changed or was removed while the stage ran"):
-        write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+        write_artifact(out, "excite", excite_tree(small_result(n=64), "t"), config_text="",
                        seed=0, inputs={"excite": art})
     assert not out.exists() and not list(tmp_path.glob(".out.h5.*"))
     src.unlink()
     with pytest.raises(ProvenanceError, match="changed or was removed"):
-        write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+        write_artifact(out, "excite", excite_tree(small_result(n=64), "t"), config_text="",
                        seed=0, inputs={"excite": art})
     # unchanged input: recorded with the hash of the bytes that were read
     write_small(src, n=64)
     art = read_artifact(src, "excite")
-    write_artifact(out, "excite", dataset_tree(small_result(n=64), "t"), config_text="",
+    write_artifact(out, "excite", excite_tree(small_result(n=64), "t"), config_text="",
                    seed=0, inputs={"excite": art})
     rec = json.loads(read_artifact(out, "excite").attrs["inputs_sha256"])
     assert rec["excite"]["sha256"] == file_sha256(src)

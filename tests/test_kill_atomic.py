@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from rrrvib.errors import RrrvibError
-from rrrvib.excite.stage import read_excite
+from rrrvib.io.excite_file import read_excite
 
 N_SAMPLES = 60_000
 KILL_TRIALS = 24

@@ -1,12 +1,12 @@
 """Regression on the stored dataset: identify, synth and validate's loop checks reproduce
-data/golden.json within rrrvib.golden.TOLERANCES (regenerate on purpose with `make golden`)."""
+data/golden.json within tools/golden.py TOLERANCES (regenerate on purpose with `make golden`)."""
 
 import copy
 import json
 
 import pytest
 
-from rrrvib import golden
+import golden
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,7 @@ from rrrvib.analysis import discretize_plant, mode_of
 from rrrvib.synth.design import SYNTH_DEFAULTS, design_compensator, perturb_mode, synth_config
 from rrrvib.synth.genplant import mixed_sensitivity_plant
 from rrrvib.synth.reduce import balanced_truncation, hankel_singular_values
-from rrrvib.synth.testplant import (bandpass_ba, representative_uncertainty_weight, tip_plant,
-                                    perturbed_plants, TipPlantParams)
+from plants import bandpass_ba, perturbed_plants, representative_uncertainty_weight, tip_plant
 from rrrvib.synth.verify import closed_loop
 from rrrvib.errors import ConfigError
 

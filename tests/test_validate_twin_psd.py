@@ -9,7 +9,7 @@ import pytest
 from rrrvib.robot.params import TwinParams
 from rrrvib.sim.linearize import linearize
 from rrrvib.synth.design import design_compensator
-from rrrvib.synth.testplant import bandpass_ba, representative_uncertainty_weight, tip_plant
+from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
 from rrrvib.validate.experiments import compensator_abcd, expected_accel_3, psd, run_task
 from rrrvib.analysis import freqresp_points
 from rrrvib.validate.options import validate_options

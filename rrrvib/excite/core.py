@@ -14,10 +14,9 @@ import math
 import numpy as np
 from scipy.signal import butter, sosfilt
 
+from ..axes import AXES
 from ..robot.params import TwinConfigError, TwinParams
 from ..sim.simulate import simulate_batch
-
-AXES = ("x", "y", "z")
 
 #: ``[excite]`` keys and their defaults.
 EXCITE_DEFAULTS = {

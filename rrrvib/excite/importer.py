@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..axes import AXES
 from ..errors import DataFormatError
 
-AXES = ("x", "y", "z")
 ACCEL = ("accel_x", "accel_y", "accel_z")
 FORCE = ("force_x", "force_y", "force_z")
 ENCODER = ("q1", "q2", "q3")

@@ -2,45 +2,10 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import ConfigError
-from ..io.artifact import Artifact, read_artifact, write_artifact
+from ..io.artifact import write_artifact
 from ..io.atomic import check_output
-
-STAGE = "excite"
-
-UNITS = {
-    "force_3_n": "N, frame 3",
-    "accel_3_m_s2": "m/s^2, frame 3, accelerometer output",
-    "encoder_rad": "rad, quantised encoder angle",
-    "q_config_rad": "rad",
-    "fs_hz": "Hz",
-}
-
-
-def dataset_tree(result: dict, source: str) -> dict:
-    """The ``excite`` group of an excitation dataset from a result dict of arrays."""
-    group: dict = {
-        "@attrs": {"source": source, "units_json": _units_json()},
-        "fs_hz": np.float64(result["fs_hz"]),
-        "axes": np.asarray(list(result["axes"]), dtype=str),
-        "q_config_rad": np.asarray(result["q_config_rad"], dtype=float),
-        "force_3_n": np.asarray(result["force_3_n"], dtype=float),
-        "accel_3_m_s2": np.asarray(result["accel_3_m_s2"], dtype=float),
-    }
-    for key in ("encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2"):
-        if result.get(key) is not None:
-            group[key] = np.asarray(result[key], dtype=float)
-    if result.get("counts_per_rev") is not None:
-        group["@attrs"]["counts_per_rev"] = int(result["counts_per_rev"])
-    return {"excite": group}
-
-
-def _units_json() -> str:
-    import json
-
-    return json.dumps(UNITS, sort_keys=True)
+from ..io.excite_file import STAGE, excite_tree
 
 
 def check_excite_config(cfg: dict) -> None:
@@ -73,13 +38,8 @@ def run_excite(cfg: dict, config_text: str, output, *, force: bool = False, prog
     from .core import run_excitation
 
     result = run_excitation(cfg, progress=progress)
-    return write_artifact(output, STAGE, dataset_tree(result, "twin"), config_text=config_text,
+    return write_artifact(output, STAGE, excite_tree(result, "twin"), config_text=config_text,
                           seed=cfg["seed"], force=force)
-
-
-def read_excite(path) -> Artifact:
-    """Load and validate an excitation dataset (from the twin or from ``rrrvib import``)."""
-    return read_artifact(path, STAGE)
 
 
 def run_import(manifest, config_text: str, seed: int, output, *, force: bool = False):
@@ -93,5 +53,5 @@ def run_import(manifest, config_text: str, seed: int, output, *, force: bool = F
     check_output(output, force)
     result = import_manifest(manifest)
     inputs = {"manifest": Path(manifest)}
-    return write_artifact(output, STAGE, dataset_tree(result, "import"), config_text=config_text,
+    return write_artifact(output, STAGE, excite_tree(result, "import"), config_text=config_text,
                           seed=seed, inputs=inputs, force=force)

@@ -12,13 +12,12 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..axes import AXIS_INDEX
 from ..errors import RrrvibError
 from ..signal import accelerometer_bandpass, frf_h1, frf_lpm, frf_lrm
 from .options import IdentifyOptions
 from .tf_fit import fit_tf, frf_weight, modal_parameters
 from .uncertainty import frequency_response, multiplicative_uncertainty, nominal_model
-
-AXES = "xyz"
 
 
 class IdentificationError(RrrvibError):
@@ -103,7 +102,7 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
     try:
         for c in range(n_cfg):
             for a, axis in enumerate(axes):
-                ch = AXES.index(axis)
+                ch = AXIS_INDEX[axis]
                 u = force[c, a, :, ch]
                 _check_record(u, f"configuration {c + 1} axis {axis}", fs, opts)
                 f, Hc, cc, vc = estimate_frf(u, accel[c, a], fs, opts)
@@ -122,7 +121,7 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
         out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
                "variance": var, "axes": axes, "options": opts}
         for a, axis in enumerate(axes):
-            ch = AXES.index(axis)
+            ch = AXIS_INDEX[axis]
             out[axis] = _identify_axis(freq, H[:, a, ch], coh[:, a, ch], band, axis, opts,
                                        [fits[a, c] for c in range(n_cfg)])
     finally:  # after a failure: wait for the running fit (its warnings belong to this call)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..axes import AXIS_INDEX
 from ..plotting import envelope_indices, figure, joined as _joined, log_grid as _grid, png_bytes
 from ..plotting import write_pngs as save_figures
 from .uncertainty import frequency_response
@@ -50,7 +51,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     opts = res.get("options")
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
     for a, axis in enumerate(res["axes"]):
-        ch = "xyz".index(axis)
+        ch = AXIS_INDEX[axis]
         ax_res = res[axis]
         H = res["H"][:, a, ch]
         fig, (m_ax, p_ax) = _figure((7, 6), 2)

@@ -14,6 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..axes import AXES
 from ..errors import DataFormatError, OutputError
 from .atomic import atomic_path
 from .provenance import (FORMAT_VERSION, check_unchanged, check_upstream, file_snapshot,
@@ -242,7 +243,7 @@ def validate_tree(tree: dict, stage: str, source: str) -> None:
         if axes is None:
             raise DataFormatError(f"{source}: missing dataset '{schema.axes_key}'")
         axes = [str(a) for a in np.atleast_1d(axes)]
-        if not axes or any(a not in ("x", "y", "z") for a in axes):
+        if not axes or any(a not in AXES for a in axes):
             raise DataFormatError(f"{source}: dataset '{schema.axes_key}' must list axes from x, y, z")
     for fld in schema.fields:
         keys = [fld.path.format(axis=a) for a in axes] if "{axis}" in fld.path else [fld.path]

@@ -12,18 +12,34 @@ from concurrent.futures import Future
 from .artifact import Artifact, read_artifact
 from .background import in_background
 
-#: stage -> (stage of its input artifact, datasets it loads; ``None``: all)
+#: stage -> (stage of its input artifact, large datasets it loads; ``None``: all). Datasets
+#: below 64 KiB (models, filters, axes) are always loaded.
 STAGE_INPUTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
     "identify": ("excite", ("excite/force_3_n", "excite/accel_3_m_s2")),
-    "synth": ("identify", None),
+    "synth": ("identify", ()),
     "validate": ("synth", None),
 }
 
 
+def _read_identification(art: Artifact) -> None:
+    from .synth_file import read_identification
+
+    read_identification(art)
+
+
+#: stage -> what else its input leads it to read, done right after the input (validate: the
+#: identification the design records, for its measured FRFs)
+_THEN = {"validate": _read_identification}
+
+
 def read_stage_input(stage: str, path) -> Artifact:
-    """Read and check the input artifact of ``stage`` (only the datasets it uses)."""
+    """Read and check the input artifact of ``stage`` (only the datasets it uses) and what it
+    refers to that the stage reads too."""
     kind, only = STAGE_INPUTS[stage]
-    return read_artifact(path, kind, only=only)
+    art = read_artifact(path, kind, only=only)
+    if stage in _THEN:
+        _THEN[stage](art)
+    return art
 
 
 def start_reading(stage: str, path) -> Future:

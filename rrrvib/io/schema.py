@@ -117,9 +117,6 @@ def _check_identify(tree: dict, source: str) -> None:
 
 
 def _check_synth(tree: dict, source: str) -> None:
-    _check_frf(tree, source)
-    if _get(tree, "frf/H").shape[1] != np.atleast_1d(tree["frf_axes"]).size:
-        raise DataFormatError(f"{source}: dataset 'frf/H' and 'frf_axes' disagree on the axes")
     for axis in _axes(tree):
         for part in ("nominal", "uncertainty"):
             _check_tf(tree, f"plant/{axis}/{part}", source)
@@ -181,13 +178,8 @@ SCHEMAS: dict[str, Schema] = {
             Field("controller/{axis}/implemented/C", "f", 2),
             Field("controller/{axis}/implemented/D", "f", 2),
             Field("controller/{axis}/gamma", "f", 0),
-            Field("q_config_rad", "f", 2),
             Field("filter/b", "f", 1),
             Field("filter/a", "f", 1),
-            Field("frf/freq_hz", "f", 1),
-            Field("frf/H", "c", 4),
-            Field("frf/coherence", "f", 4),
-            Field("frf_axes", "str"),
             Field("plant/{axis}/nominal/num", "f", 1),
             Field("plant/{axis}/nominal/den", "f", 1),
             Field("plant/{axis}/uncertainty/num", "f", 1),

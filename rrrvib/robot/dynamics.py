@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .flexible import friction_nb, mass_bias_nb, rigid_model_nb
+from .flexible import mass_bias_nb, rigid_model_nb
 
 
 def _vec(x, name):
@@ -42,18 +42,6 @@ def bias_forces(q, qd, params, model: bool = False) -> np.ndarray:
     h = np.empty(3)
     rigid_model_nb(_vec(q, "q"), _vec(qd, "qd"), params.pack(mismatch=model), H, h)
     return h
-
-
-def gravity_torque(q, params) -> np.ndarray:
-    """Gravity part of ``h`` (3,) [N m]."""
-    return bias_forces(q, np.zeros(3), params)
-
-
-def friction_torque(qd, params) -> np.ndarray:
-    """Joint friction ``F_v qd + F_c tanh(qd / eps)`` (3,) [N m]."""
-    out = np.empty(3)
-    friction_nb(_vec(qd, "qd"), params.pack(), out)
-    return out
 
 
 def flexible_mass_matrix(zeta, params) -> np.ndarray:

@@ -29,8 +29,6 @@ from .params import (P_C3X, P_D1, P_DY, P_DZ, P_E, P_EPS, P_FC, P_FV, P_G, P_H, 
                      P_I2YY, P_I2ZZ, P_J3X, P_J3Y, P_J3Z, P_KY, P_KZ, P_L2, P_L3, P_LC2, P_M2,
                      P_M3, P_MM, P_P3XX, P_PHIL)
 
-N_DOF = 7
-N_STATE = 14
 N_WORK = 32
 
 

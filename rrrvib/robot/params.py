@@ -217,11 +217,6 @@ class TwinParams:
 
     # --- derived quantities ------------------------------------------------------------------
     @property
-    def dt_s(self) -> float:
-        """Control period [s]."""
-        return 1.0 / self.controller.fs_hz
-
-    @property
     def encoder_step_rad(self) -> float:
         """Angle of one encoder count [rad]."""
         return 2 * math.pi / self.controller.counts_per_rev

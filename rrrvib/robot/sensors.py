@@ -66,13 +66,6 @@ def highpass_coefficients(fs_hz: float, corner_hz: float):
     return a, 0.5 * (1.0 + a)
 
 
-def highpass_frequency_response(freq_hz, fs_hz: float, corner_hz: float):
-    """Complex response of :func:`highpass_coefficients` at ``freq_hz``."""
-    a, b = highpass_coefficients(fs_hz, corner_hz)
-    zi = np.exp(-2j * np.pi * np.asarray(freq_hz) / fs_hz)
-    return b * (1 - zi) / (1 - a * zi)
-
-
 @njit(cache=True)
 def quantise_nb(q, step, out):
     """Encoder reading: nearest count times the count angle."""

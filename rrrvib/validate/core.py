@@ -7,7 +7,6 @@ and returns a JSON-serialisable ``summary`` and the ``arrays`` behind every figu
 from __future__ import annotations
 
 import copy
-import math
 import time
 
 import numpy as np
@@ -19,28 +18,12 @@ from ..analysis.loop import closed_loop_poles, loop_points, parametric_loop
 from ..analysis.lti import count_unstable_poles, discretize_plant
 from ..analysis.margins import sensitivity_at_db
 from ..analysis.modes import mode_of
-from .experiments import AXIS_INDEX, compensator_abcd, raised_kd3, run_letters, run_task
+from ..axes import AXIS_INDEX
+from ..io.jsonsafe import json_safe
+from .experiments import compensator_abcd, raised_kd3, run_letters, run_task
 from .options import validate_options
 
-__all__ = ["run_validation", "nominal_plant_discrete", "json_safe"]
-
-
-def json_safe(x):
-    """Plain Python types for ``json.dumps``: numpy scalars and arrays converted, non-finite
-    floats (no crossing / not judged) become ``None``."""
-    if isinstance(x, dict):
-        return {str(k): json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [json_safe(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return [json_safe(v) for v in x.tolist()]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
+__all__ = ["run_validation", "nominal_plant_discrete"]
 
 
 def nominal_plant_discrete(G_nom, fs_hz, cfg):

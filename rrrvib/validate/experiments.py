@@ -16,13 +16,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import welch
 
+from ..axes import AXIS_INDEX
 from .references import (joint_reference, letters_path, point_to_point,
                          reference_tip_accel_3)
 
-__all__ = ["AXIS_INDEX", "compensator_abcd", "raised_kd3", "psd", "psd_peak_reduction",
+__all__ = ["compensator_abcd", "raised_kd3", "psd", "psd_peak_reduction",
            "run_task", "run_letters", "rms"]
-
-AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
 def compensator_abcd(K_by_axis: dict) -> tuple:

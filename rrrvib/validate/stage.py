@@ -5,14 +5,13 @@ from __future__ import annotations
 import json
 
 import click
-import numpy as np
 
-from ..errors import DataFormatError
 from ..io.artifact import Artifact, root_attrs, write_artifact
 from ..io.atomic import check_output
 from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir, write_json
 from ..io.provenance import file_sha256, recorded_inputs
+from ..io.synth_file import design, read_identification
 
 STAGE = "validate"
 
@@ -23,18 +22,14 @@ def read_input(path) -> Artifact:
 
 
 def check_input(art: Artifact) -> Artifact:
-    """Refuse a synth artifact whose controllers lack a passed verification record.
+    """Refuse a synth artifact whose controllers lack a passed verification record, or whose
+    identification (the measured FRFs) is missing or changed.
 
     Every controller must carry ``verified = True`` and a ``verification_json`` record of a
     stable nominal loop, as written by the synth stage after its independent checks.
     """
-    from ..synth.stage import read_design
-
-    try:
-        read_design(art)  # refuses a controller without a passed verification record
-    except (KeyError, IndexError, ValueError, TypeError, np.linalg.LinAlgError) as exc:
-        raise DataFormatError(f"{art.path}: not a usable synth result: "
-                              f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+    design(art)  # refuses a controller without a passed verification record
+    read_identification(art)
     return art
 
 
@@ -56,14 +51,14 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
 
     Returns whether every requirement passed (the CLI exits 1 otherwise).
     """
-    from ..synth.stage import frf_arrays, read_design
     from .core import run_validation
     from .report import format_table, write_report
 
     out = check_output(output, force)
     if report:  # a report path that cannot be a directory fails now, not after the run
         prepare_dir(out.parent / "report", "report")
-    result = run_validation(read_design(art), frf_arrays(art), cfg, progress=progress)
+    frf = read_identification(art).frf_arrays()
+    result = run_validation(design(art).validation_design(), frf, cfg, progress=progress)
     summary = result["summary"]
     tree = {"summary_json": json.dumps(summary, sort_keys=True), "arrays": result["arrays"]}
     write_artifact(out, STAGE, tree, config_text=config_text, seed=cfg["seed"],

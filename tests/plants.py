@@ -1,6 +1,7 @@
 """A representative force-to-tip-acceleration plant and its perturbations.
 
-Used to develop, test and benchmark the compensator design without the identification stage:
+Used by the tests and the benchmarks (``bench/`` puts this directory on ``sys.path``) to
+exercise the compensator design without the identification stage:
 the accelerance ``3p''_y / 3f_y`` of a computed-torque PD-held rigid joint carrying a flexible
 last link with two assumed modes, seen through the accelerometer's first-order high-pass.
 """

@@ -1,10 +1,10 @@
 """Stored excitation dataset and golden results: the regression check of identify, synth and
 validate's frequency-domain loops.
 
-``python -m rrrvib.golden``            recompute from ``data/excite_golden.h5``, compare with
-                                       ``data/golden.json``; exit 1 on drift (what the tests do)
-``python -m rrrvib.golden --write``    recompute and rewrite ``data/golden.json`` (``make golden``)
-``python -m rrrvib.golden --dataset``  re-simulate the stored dataset on ``configs/golden.toml``
+``python tools/golden.py``            recompute from ``data/excite_golden.h5``, compare with
+                                     ``data/golden.json``; exit 1 on drift (what the tests do)
+``python tools/golden.py --write``    recompute and rewrite ``data/golden.json`` (``make golden``)
+``python tools/golden.py --dataset``  re-simulate the stored dataset on ``configs/golden.toml``
 
 The dataset holds force and accelerometer channels only, as float32 (what a user's import would
 hold), so the regression also exercises identification from a reduced file.
@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script from a checkout
+    sys.path.insert(0, str(ROOT))
 CONFIG = ROOT / "configs" / "golden.toml"
 DATASET = ROOT / "data" / "excite_golden.h5"
 GOLDEN = ROOT / "data" / "golden.json"
@@ -51,14 +53,14 @@ CHECK_HZ = [5.0, 10.0, 20.0, 27.0, 28.0, 29.0, 40.0, 100.0, 180.0, 300.0]
 
 def make_dataset(config=CONFIG, out=DATASET) -> Path:
     """Simulate the excitation on ``config`` and store force and acceleration as float32."""
-    from .config import load_config
-    from .excite.core import run_excitation
-    from .excite.stage import dataset_tree
-    from .io.artifact import write_artifact
+    from rrrvib.config import load_config
+    from rrrvib.excite.core import run_excitation
+    from rrrvib.io.artifact import write_artifact
+    from rrrvib.io.excite_file import excite_tree
 
     cfg, text = load_config(config)
     res = run_excitation(cfg)
-    tree = dataset_tree(res, "twin")
+    tree = excite_tree(res, "twin")
     ex = tree["excite"]
     for key in ("encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2"):
         ex.pop(key, None)
@@ -68,7 +70,7 @@ def make_dataset(config=CONFIG, out=DATASET) -> Path:
 
 
 def _mag_db(sys_tf, f_hz) -> list[float]:
-    from .analysis.freqresp import freqresp_points
+    from rrrvib.analysis.freqresp import freqresp_points
 
     return (20 * np.log10(np.abs(freqresp_points(sys_tf, f_hz)))).tolist()
 
@@ -83,38 +85,39 @@ def _poles(tf) -> tuple[list[float], list[float]]:
 
 def compute(dataset=DATASET, config=CONFIG) -> dict:
     """Identify, synthesise and check the loops on the stored dataset; the golden record."""
-    from .config import load_config
-    from .excite.stage import read_excite
-    from .ident.stage import run_identify
-    from .synth.stage import _tf, frf_arrays, read_design, run_synth
-    from .io.artifact import read_artifact
-    from .validate.core import run_validation
+    from rrrvib.config import load_config
+    from rrrvib.ident.stage import run_identify
+    from rrrvib.io.excite_file import read_excite
+    from rrrvib.io.ident_file import read_ident
+    from rrrvib.io.artifact import read_artifact
+    from rrrvib.io.synth_file import design as synth_design, read_identification
+    from rrrvib.synth.stage import read_input, run_synth
+    from rrrvib.validate.core import run_validation
 
     cfg, text = load_config(config)
     art = read_excite(dataset)
     with tempfile.TemporaryDirectory() as tmp:
-        ident = run_identify(art, cfg, text, Path(tmp) / "ident.h5", plots=False)
-        ident_art = read_artifact(ident, "identify")
-        synth = run_synth(ident_art, cfg, text, Path(tmp) / "synth.h5", exports=False,
-                          plots=False)
-        synth_art = read_artifact(synth, "synth")
-        design = read_design(synth_art)
-        val = run_validation(design, frf_arrays(synth_art), cfg, time_domain=False)
+        ident_path = run_identify(art, cfg, text, Path(tmp) / "ident.h5", plots=False)
+        synth_path = run_synth(read_input(ident_path), cfg, text, Path(tmp) / "synth.h5",
+                               exports=False, plots=False)
+        ident = read_ident(ident_path)
+        synth_art = read_artifact(synth_path, "synth")
+        design = synth_design(synth_art)
+        frf = read_identification(synth_art).frf_arrays()
+        val = run_validation(design.validation_design(), frf, cfg, time_domain=False)
         out = {"dataset": Path(dataset).name, "identify": {}, "synth": {}, "validate": {}}
-        for axis in [str(a) for a in np.atleast_1d(ident_art.get("axes"))]:
-            fit = {k: np.asarray(ident_art.get(f"fit/{axis}/{k}"), float)
-                   for k in ("modal_freq_hz", "modal_zeta", "fit_error_db")}
-            G = _tf(ident_art, f"nominal/{axis}")
-            pf, pz = _poles(G)
+        for axis in ident.axes:
+            m = ident.models[axis]
+            pf, pz = _poles(m.G_nom)
             out["identify"][axis] = {
-                "modal_freq_hz": fit["modal_freq_hz"].tolist(),
-                "modal_zeta": fit["modal_zeta"].tolist(),
-                "fit_error_db": fit["fit_error_db"].tolist(),
+                "modal_freq_hz": m.modal_freq_hz.tolist(),
+                "modal_zeta": m.modal_zeta.tolist(),
+                "fit_error_db": m.fit_error_db.tolist(),
                 "nominal_pole_hz": pf, "nominal_zeta": pz,
-                "nominal_mag_db": _mag_db(G, CHECK_HZ),
-                "uncertainty_mag_db": _mag_db(_tf(ident_art, f"uncertainty/{axis}"), CHECK_HZ)}
-        for axis in design["axes"]:
-            out["synth"][axis] = {"gamma": design[axis]["gamma"]}
+                "nominal_mag_db": _mag_db(m.G_nom, CHECK_HZ),
+                "uncertainty_mag_db": _mag_db(m.W_m, CHECK_HZ)}
+        for axis in design.axes:
+            out["synth"][axis] = {"gamma": design.controllers[axis].gamma}
         for case in val["summary"]["cases"]:
             out["validate"][case["name"]] = {k: case.get(k) for k in
                                              ("stable", "pm_deg", "gm_db", "s_at_mode_db",
@@ -169,7 +172,7 @@ def main(argv=None) -> int:
         return 0
     new = compute()
     if "--write" in argv:
-        from .io.byproducts import write_json
+        from rrrvib.io.byproducts import write_json
 
         write_json(GOLDEN, new, indent=1, sort_keys=True)
         print(f"wrote {GOLDEN}")

@@ -1,0 +1,69 @@
+"""The excitation dataset (``excite.h5``): its tree, its reader, and the arrays it holds.
+
+Written by ``rrrvib excite`` (from the twin) and ``rrrvib import`` (from recorded time series);
+read by the identify stage. Layout: ``docs/data-format.md``; schema: :data:`SCHEMAS["excite"]
+<rrrvib.io.schema.SCHEMAS>`.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .artifact import Artifact, read_artifact
+
+__all__ = ["STAGE", "UNITS", "excite_tree", "read_excite", "excitation_arrays"]
+
+STAGE = "excite"
+
+UNITS = {
+    "force_3_n": "N, frame 3",
+    "accel_3_m_s2": "m/s^2, frame 3, accelerometer output",
+    "encoder_rad": "rad, quantised encoder angle",
+    "q_config_rad": "rad",
+    "fs_hz": "Hz",
+}
+
+
+def excite_tree(result: dict, source: str) -> dict:
+    """The content of an excitation dataset from a result dict of arrays.
+
+    Parameters
+    ----------
+    result : dict
+        ``fs_hz``, ``axes``, ``q_config_rad`` (n_configs, 3), ``force_3_n`` and
+        ``accel_3_m_s2`` (n_configs, n_axes, n_samples, 3); optionally ``encoder_rad``,
+        ``qd_hat_rad_s``, ``qdd_hat_rad_s2`` (same shape) and ``counts_per_rev``.
+    source : str
+        ``"twin"`` or ``"import"`` (the ``excite`` group's ``source`` attribute).
+    """
+    group: dict = {
+        "@attrs": {"source": source, "units_json": json.dumps(UNITS, sort_keys=True)},
+        "fs_hz": np.float64(result["fs_hz"]),
+        "axes": np.asarray(list(result["axes"]), dtype=str),
+        "q_config_rad": np.asarray(result["q_config_rad"], dtype=float),
+        "force_3_n": np.asarray(result["force_3_n"], dtype=float),
+        "accel_3_m_s2": np.asarray(result["accel_3_m_s2"], dtype=float),
+    }
+    for key in ("encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2"):
+        if result.get(key) is not None:
+            group[key] = np.asarray(result[key], dtype=float)
+    if result.get("counts_per_rev") is not None:
+        group["@attrs"]["counts_per_rev"] = int(result["counts_per_rev"])
+    return {"excite": group}
+
+
+def read_excite(path) -> Artifact:
+    """Load and validate a whole excitation dataset (from the twin or from ``rrrvib import``)."""
+    return read_artifact(path, STAGE)
+
+
+def excitation_arrays(art: Artifact) -> dict:
+    """The ``excite`` group of an excitation artifact as the dict
+    :func:`rrrvib.ident.identify.identify` takes: ``fs_hz`` (float), ``axes`` (list of str),
+    ``q_config_rad``, ``force_3_n``, ``accel_3_m_s2``."""
+    ex = art.get("excite")
+    return {"fs_hz": float(ex["fs_hz"]), "axes": [str(a) for a in np.atleast_1d(ex["axes"])],
+            "q_config_rad": ex["q_config_rad"], "force_3_n": ex["force_3_n"],
+            "accel_3_m_s2": ex["accel_3_m_s2"]}

@@ -1,0 +1,206 @@
+"""The identification (``ident.h5``): its tree, and its reader returning an :class:`IdentResult`.
+
+Written by the identify stage; read by synth (the models), validate (the measured FRFs), the
+golden regression and the benchmarks. Layout: ``docs/data-format.md``; schema:
+:data:`SCHEMAS["identify"] <rrrvib.io.schema.SCHEMAS>`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..axes import AXIS_INDEX
+from ..errors import DataFormatError
+from .artifact import Artifact, read_artifact
+
+__all__ = ["STAGE", "IdentAxis", "IdentResult", "ident_tree", "identification", "read_ident",
+           "tf_arrays", "tf_from_arrays"]
+
+STAGE = "identify"
+
+
+def tf_arrays(tf) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of a SISO TransferFunction (descending powers of s)."""
+    return np.asarray(tf.num[0][0], dtype=float), np.asarray(tf.den[0][0], dtype=float)
+
+
+def tf_from_arrays(num, den, dt=None):
+    """The SISO ``control.TransferFunction`` stored as ``num``, ``den`` (continuous unless
+    ``dt`` is given)."""
+    import control as ct
+
+    num, den = np.asarray(num, float), np.asarray(den, float)
+    return ct.tf(num, den) if dt is None else ct.tf(num, den, dt)
+
+
+def _padded(rows: list[np.ndarray]) -> np.ndarray:
+    width = max(len(r) for r in rows)
+    return np.array([np.concatenate([np.zeros(width - len(r)), r]) for r in rows])
+
+
+def ident_tree(res: dict, q_config_rad) -> dict:
+    """The identification's content from :func:`rrrvib.ident.identify.identify`'s result."""
+    filt = res["filter"]
+    opts = res["options"]
+    tree: dict = {
+        "fs_hz": np.float64(filt["fs_hz"]),
+        "axes": np.asarray(res["axes"], dtype=str),
+        "q_config_rad": np.asarray(q_config_rad, dtype=float),
+        "filter": {"@attrs": {"order": opts.bandpass_order, "band_hz": list(opts.bandpass_band_hz),
+                              "highpass_hz": opts.bandpass_highpass_hz, "design": "yulewalk"},
+                   "b": filt["b"], "a": filt["a"], "sos": filt["sos"],
+                   "b_yulewalk": filt["b_yw"], "a_yulewalk": filt["a_yw"]},
+        "frf": {"@attrs": {"estimator": opts.estimator, "units": "(m/s^2)/N",
+                           "index_order": "config, force axis, accelerometer channel x/y/z, line"},
+                "freq_hz": res["freq_hz"], "H": res["H"], "coherence": res["coherence"],
+                "variance": res["variance"]},
+        "fit": {}, "nominal": {}, "uncertainty": {},
+    }
+    for axis in res["axes"]:
+        ax = res[axis]
+        nums, dens = zip(*(tf_arrays(m) for m in ax["models"]))
+        tree["fit"][axis] = {"num": _padded(nums), "den": _padded(dens),
+                             "modal_freq_hz": ax["modal_freq_hz"], "modal_zeta": ax["modal_zeta"],
+                             "fit_error_db": ax["fit_error_db"]}
+        num, den = tf_arrays(ax["G_nom"])
+        tree["nominal"][axis] = {"@attrs": {"config_index": ax["nominal_index"],
+                                            "rule": "minimax relative distance to the other fits"},
+                                 "num": num, "den": den}
+        wnum, wden = tf_arrays(ax["W_m"])
+        tree["uncertainty"][axis] = {"@attrs": {"against": opts.uncertainty_against},
+                                     "num": wnum, "den": wden, "rel_err": ax["rel_err"],
+                                     "reliable": ax["reliable"].astype(np.int8)}
+    return tree
+
+
+@dataclass(frozen=True)
+class IdentAxis:
+    """The models identified for one force axis.
+
+    Attributes
+    ----------
+    G_nom : control.TransferFunction
+        Continuous nominal model ``3p''_axis / 3f_axis`` [(m/s^2)/N].
+    W_m : control.TransferFunction
+        Continuous multiplicative uncertainty weight.
+    fits : list of control.TransferFunction
+        The fit of each configuration (the set the nominal model was chosen from).
+    modal_freq_hz, modal_zeta, fit_error_db : numpy.ndarray
+        Per configuration: fitted modal frequencies [Hz] and damping ratios (n_configs, n_modes),
+        largest log-magnitude misfit [dB].
+    """
+
+    G_nom: object
+    W_m: object
+    fits: list = field(repr=False)
+    modal_freq_hz: np.ndarray = field(repr=False)
+    modal_zeta: np.ndarray = field(repr=False)
+    fit_error_db: np.ndarray | None = field(repr=False)
+
+
+@dataclass(frozen=True)
+class IdentResult:
+    """An identification as read back: sampling, filter, measured FRFs and models per axis.
+
+    Attributes
+    ----------
+    path : pathlib.Path or None
+        The file it was read from.
+    fs_hz : float
+        Sampling frequency of the records and of the controller [Hz] (``dt = 1 / fs_hz``).
+    axes : tuple of str
+        The excited force axes, in the order of ``H``'s second index.
+    q_config_rad : numpy.ndarray
+        (n_configs, 3) joint angles of each configuration [rad].
+    F_ba : tuple of numpy.ndarray
+        The accelerometer band-pass ``(b, a)`` on the ``1 / fs_hz`` grid.
+    freq_hz : numpy.ndarray
+        (n_lines,) FRF lines [Hz].
+    H, coherence : numpy.ndarray
+        (n_configs, n_axes, 3, n_lines) ``3p''_channel / 3f_axis`` [(m/s^2)/N] and its
+        coherence; channels in :data:`rrrvib.axes.AXES` order.
+    models : dict
+        axis -> :class:`IdentAxis`.
+    """
+
+    path: object
+    fs_hz: float
+    axes: tuple
+    q_config_rad: np.ndarray = field(repr=False)
+    F_ba: tuple = field(repr=False)
+    freq_hz: np.ndarray = field(repr=False)
+    H: np.ndarray = field(repr=False)
+    coherence: np.ndarray = field(repr=False)
+    models: dict = field(repr=False)
+
+    @property
+    def dt(self) -> float:
+        """Sampling period [s]."""
+        return 1.0 / self.fs_hz
+
+    def frf(self, config: int, axis: str, channel: str | None = None) -> np.ndarray:
+        """``3p''_channel / 3f_axis`` of configuration ``config`` on :attr:`freq_hz`
+        (``channel`` defaults to ``axis``; another channel gives the cross-axis FRF)."""
+        if axis not in self.axes:
+            raise DataFormatError(f"{self.path}: no FRF for force axis {axis!r} "
+                                  f"(have {list(self.axes)})")
+        return np.asarray(self.H)[config, self.axes.index(axis), AXIS_INDEX[channel or axis]]
+
+    def frd(self, config: int, axis: str, channel: str | None = None):
+        """:meth:`frf` as a ``control.FrequencyResponseData`` on ``2 pi freq_hz`` rad/s."""
+        import control as ct
+
+        return ct.frd(self.frf(config, axis, channel), 2 * np.pi * np.asarray(self.freq_hz, float))
+
+    def frf_arrays(self) -> dict:
+        """The measured FRFs as the dict :func:`rrrvib.validate.core.run_validation` takes."""
+        return {"freq_hz": self.freq_hz, "H": self.H, "coherence": self.coherence,
+                "axes": list(self.axes), "q_config_rad": self.q_config_rad}
+
+
+def _models(art: Artifact, axis: str) -> IdentAxis:
+    import control as ct
+
+    fit = f"fit/{axis}"
+    return IdentAxis(
+        G_nom=tf_from_arrays(art.get(f"nominal/{axis}/num"), art.get(f"nominal/{axis}/den")),
+        W_m=tf_from_arrays(art.get(f"uncertainty/{axis}/num"), art.get(f"uncertainty/{axis}/den")),
+        fits=[ct.tf(n, d) for n, d in zip(art.get(f"{fit}/num"), art.get(f"{fit}/den"))],
+        modal_freq_hz=np.asarray(art.get(f"{fit}/modal_freq_hz"), float),
+        modal_zeta=np.asarray(art.get(f"{fit}/modal_zeta"), float),
+        fit_error_db=(np.asarray(art.get(f"{fit}/fit_error_db"), float)
+                      if "fit_error_db" in art.get(fit) else None))
+
+
+def _loaded(art: Artifact, key: str):
+    """``art.get(key)``, or ``None`` if a partial read left it on disk."""
+    from .artifact import NotLoadedError
+
+    try:
+        return art.get(key)
+    except NotLoadedError:
+        return None
+
+
+def identification(art: Artifact) -> IdentResult:
+    """The :class:`IdentResult` of an identify artifact (already read and checked).
+
+    Datasets a partial read left on disk are ``None`` in the result.
+    """
+    axes = tuple(str(a) for a in np.atleast_1d(art.get("axes")))
+    return IdentResult(
+        path=art.path, fs_hz=float(art.get("fs_hz")), axes=axes,
+        q_config_rad=np.asarray(art.get("q_config_rad"), float),
+        F_ba=(np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float)),
+        freq_hz=_loaded(art, "frf/freq_hz"),
+        H=_loaded(art, "frf/H"), coherence=_loaded(art, "frf/coherence"),
+        models={axis: _models(art, axis) for axis in axes})
+
+
+def read_ident(path, *, only=None, check_provenance: bool = True) -> IdentResult:
+    """Read, check and return the identification at ``path`` (see
+    :func:`~rrrvib.io.artifact.read_artifact` for ``only`` and ``check_provenance``)."""
+    return identification(read_artifact(path, STAGE, only=only,
+                                        check_provenance=check_provenance))
