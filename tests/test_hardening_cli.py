@@ -137,8 +137,8 @@ CORRUPT = {
         "wrong_shape": (lambda f: scale(f, "frf/H", lambda a: a[0]), "has shape"),
         "wrong_dtype": (lambda f: scale(f, "frf/H", lambda a: a.real),
                         "dataset 'frf/H' has dtype float64, expected kind 'c'"),
-        "nan": (lambda f: f["frf/H"].__setitem__((0, 0, 1, 3), np.nan + 0j),
-                "dataset 'frf/H' contains NaN or Inf"),
+        "nan": (lambda f: f["fit/y/den"].__setitem__((0, 1), np.nan),
+                "dataset 'fit/y/den' contains NaN or Inf"),
         "inf": (lambda f: f["nominal/y/num"].__setitem__(0, np.inf),
                 "dataset 'nominal/y/num' contains NaN or Inf"),
         "improper_model": (lambda f: replace(f, "nominal/y/den", np.array([1.0, 5.0])),
@@ -156,8 +156,8 @@ CORRUPT = {
                         "dataset 'controller/y/gamma' has dtype"),
         "nan": (lambda f: f["controller/y/implemented/A"].__setitem__((0, 0), np.nan),
                 "dataset 'controller/y/implemented/A' contains NaN or Inf"),
-        "inf": (lambda f: f["frf/coherence"].__setitem__((0, 0, 1, 0), np.inf),
-                "dataset 'frf/coherence' contains NaN or Inf"),
+        "inf": (lambda f: f["plant/y/uncertainty/num"].__setitem__(0, np.inf),
+                "dataset 'plant/y/uncertainty/num' contains NaN or Inf"),
     },
 }
 
@@ -180,6 +180,47 @@ def test_corrupted_input(chain, tmp_path, out_dir, cmd, case, mutate, message):
     bad = corrupted(chain, INPUT_OF[cmd], tmp_path, mutate)
     expect_failure((cmd, bad, "-o", out_dir / "out.h5", "--force"), [out_dir, chain["config"].parent],
                    bad, message)
+
+
+def _design_on_copy(chain, d, recorded):
+    """A copy of the chain's design in ``d`` whose provenance records its identification at
+    ``recorded`` (the chain's identification copied there)."""
+    d.mkdir(exist_ok=True)
+    synth = d / "synth.h5"
+    shutil.copyfile(chain["synth"], synth)
+    record = json.loads(h5py.File(chain["synth"], "r").attrs["inputs_sha256"])
+    record["identify"]["path"] = str(recorded)
+    with h5py.File(synth, "a") as fh:
+        fh.attrs["inputs_sha256"] = json.dumps(record)
+    return synth
+
+
+def test_validate_refuses_a_missing_or_changed_identification(chain, tmp_path, out_dir):
+    from rrrvib.validate.stage import read_input
+
+    ident = tmp_path / "run" / "ident.h5"
+    synth = _design_on_copy(chain, tmp_path / "run", ident)
+    watch = [out_dir, tmp_path / "run"]
+    expect_failure(("validate", synth, "-o", out_dir / "out.h5", "--force"), watch, synth,
+                   f"its identification {ident} is missing")
+    shutil.copyfile(chain["identify"], ident)
+    assert read_input(synth).path == synth            # the recorded file: accepted
+    with h5py.File(ident, "a") as fh:
+        fh["fit/y/modal_zeta"][0, 0] *= 1.5
+    expect_failure(("validate", synth, "-o", out_dir / "out.h5", "--force"), watch, synth,
+                   "changed after")
+
+
+def test_validate_finds_the_identification_of_a_moved_run_directory(chain, tmp_path):
+    from rrrvib.io.synth_file import identification_path, read_identification
+    from rrrvib.validate.stage import read_input
+
+    synth = _design_on_copy(chain, tmp_path / "moved", tmp_path / "gone" / "ident.h5")
+    shutil.copyfile(chain["identify"], tmp_path / "moved" / "ident.h5")
+    art = read_input(synth)
+    assert identification_path(art) == tmp_path / "moved" / "ident.h5"
+    with h5py.File(chain["identify"], "r") as fh:
+        np.testing.assert_array_equal(read_identification(art).H, fh["frf/H"][()])
 
 
 @pytest.mark.parametrize("cmd", ["identify", "synth", "validate"])
