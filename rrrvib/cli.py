@@ -245,39 +245,44 @@ def _stage_config(config_path, seed, artifact_path, stage_reader):
     return art, cfg, text
 
 
+def _run_on_file(stage, input_file, config_path, seed, output, force, module, function):
+    """Run ``module.function(art, cfg, text, output, force=force)`` on a stage's input file,
+    read in the background while the stage's module imports."""
+    import importlib
+
+    pending = _start_reading(stage, input_file)
+    run = getattr(importlib.import_module(module, __package__), function)
+    art, cfg, text = _stage_config(config_path, seed, input_file, lambda _p: pending.result())
+    click.echo(f"wrote {run(art, cfg, text, output, force=force)}")
+
+
 _config_option = click.option(
     "-c", "--config", "config_path", default=None, type=click.Path(dir_okay=False),
     help="Configuration file (default: the configuration recorded in the input).")
 
 
-@main.command()
-@click.argument("excite_file", type=click.Path(dir_okay=False))
-@_config_option
-@common_options
-@stage_command("identify")
+def _file_command(argument: str, stage: str):
+    """A command of the stage ``stage`` reading the input file ``argument``: ``--config`` and
+    the common options."""
+    def decorate(fn):
+        fn = common_options(stage_command(stage)(fn))
+        return main.command()(click.argument(argument, type=click.Path(dir_okay=False))(
+            _config_option(fn)))
+    return decorate
+
+
+@_file_command("excite_file", "identify")
 def identify(excite_file, config_path, output, seed, force):
     """Design the yulewalk bandpass, estimate FRFs, fit models and the uncertainty weight."""
-    pending = _start_reading("identify", excite_file)
-    from .ident.stage import run_identify
-
-    art, cfg, text = _stage_config(config_path, seed, excite_file, lambda _p: pending.result())
-    path = run_identify(art, cfg, text, output, force=force)
-    click.echo(f"wrote {path}")
+    _run_on_file("identify", excite_file, config_path, seed, output, force, ".ident.stage",
+                 "run_identify")
 
 
-@main.command()
-@click.argument("ident_file", type=click.Path(dir_okay=False))
-@_config_option
-@common_options
-@stage_command("synth")
+@_file_command("ident_file", "synth")
 def synth(ident_file, config_path, output, seed, force):
     """Synthesize and verify the discrete H-infinity compensator for each configured axis."""
-    pending = _start_reading("synth", ident_file)
-    from .synth.stage import run_synth
-
-    art, cfg, text = _stage_config(config_path, seed, ident_file, lambda _p: pending.result())
-    path = run_synth(art, cfg, text, output, force=force)
-    click.echo(f"wrote {path}")
+    _run_on_file("synth", ident_file, config_path, seed, output, force, ".synth.stage",
+                 "run_synth")
 
 
 @main.command()

@@ -130,60 +130,60 @@ def _check_synth(tree: dict, source: str) -> None:
                     "expected a single-input single-output state-space model")
 
 
+def _each(group: str, names, kind: str = "f", ndim: int | None = None) -> tuple[Field, ...]:
+    """One :class:`Field` ``group/name`` per name."""
+    return tuple(Field(f"{group}/{n}", kind, ndim) for n in names)
+
+
+def _tf(group: str) -> tuple[Field, ...]:
+    """A SISO transfer function ``group/num``, ``group/den`` (descending powers)."""
+    return _each(group, ("num", "den"), "f", 1)
+
+
+def _ss(group: str) -> tuple[Field, ...]:
+    """A state-space model ``group/A`` ... ``group/D``."""
+    return _each(group, "ABCD", "f", 2)
+
+
+#: the root datasets of a stage result: its sampling frequency and the axes of its ``{axis}`` paths
+_RATE_AND_AXES = (Field("fs_hz", "f", 0), Field("axes", "str"))
+
 SCHEMAS: dict[str, Schema] = {
     "excite": Schema(
         fields=(
             Field("excite/fs_hz", "f", 0),
             Field("excite/axes", "str"),
             Field("excite/q_config_rad", "f", 2),
-            Field("excite/force_3_n", "f", 4),
-            Field("excite/accel_3_m_s2", "f", 4),
+            *_each("excite", ("force_3_n", "accel_3_m_s2"), "f", 4),
         ),
         axes_key="excite/axes",
         check=_check_excite,
     ),
     "identify": Schema(
         fields=(
-            Field("fs_hz", "f", 0),
-            Field("axes", "str"),
+            *_RATE_AND_AXES,
             Field("q_config_rad", "f", 2),
-            Field("filter/b", "f", 1),
-            Field("filter/a", "f", 1),
+            *_each("filter", ("b", "a"), "f", 1),
             Field("filter/sos", "f", 2),
             Field("frf/freq_hz", "f", 1),
             Field("frf/H", "c", 4),
             Field("frf/coherence", "f", 4),
-            Field("fit/{axis}/num", "f", 2),
-            Field("fit/{axis}/den", "f", 2),
-            Field("fit/{axis}/modal_freq_hz", "f", 2),
-            Field("fit/{axis}/modal_zeta", "f", 2),
-            Field("nominal/{axis}/num", "f", 1),
-            Field("nominal/{axis}/den", "f", 1),
-            Field("uncertainty/{axis}/num", "f", 1),
-            Field("uncertainty/{axis}/den", "f", 1),
+            *_each("fit/{axis}", ("num", "den", "modal_freq_hz", "modal_zeta"), "f", 2),
+            *_tf("nominal/{axis}"),
+            *_tf("uncertainty/{axis}"),
         ),
         axes_key="axes",
         check=_check_identify,
     ),
     "synth": Schema(
         fields=(
-            Field("fs_hz", "f", 0),
-            Field("axes", "str"),
-            Field("controller/{axis}/discrete/A", "f", 2),
-            Field("controller/{axis}/discrete/B", "f", 2),
-            Field("controller/{axis}/discrete/C", "f", 2),
-            Field("controller/{axis}/discrete/D", "f", 2),
-            Field("controller/{axis}/implemented/A", "f", 2),
-            Field("controller/{axis}/implemented/B", "f", 2),
-            Field("controller/{axis}/implemented/C", "f", 2),
-            Field("controller/{axis}/implemented/D", "f", 2),
+            *_RATE_AND_AXES,
+            *_ss("controller/{axis}/discrete"),
+            *_ss("controller/{axis}/implemented"),
             Field("controller/{axis}/gamma", "f", 0),
-            Field("filter/b", "f", 1),
-            Field("filter/a", "f", 1),
-            Field("plant/{axis}/nominal/num", "f", 1),
-            Field("plant/{axis}/nominal/den", "f", 1),
-            Field("plant/{axis}/uncertainty/num", "f", 1),
-            Field("plant/{axis}/uncertainty/den", "f", 1),
+            *_each("filter", ("b", "a"), "f", 1),
+            *_tf("plant/{axis}/nominal"),
+            *_tf("plant/{axis}/uncertainty"),
         ),
         axes_key="axes",
         check=_check_synth,
