@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -215,3 +216,17 @@ def test_not_loaded_dataset_is_a_data_format_error(tmp_path):
     with pytest.raises(DataFormatError, match="not loaded") as info:
         art.get("excite/encoder_rad")
     assert isinstance(info.value, NotLoadedError)
+
+
+def test_json_safe_writes_non_finite_numbers_as_null_and_numpy_as_python():
+    from rrrvib.io.jsonsafe import json_safe
+
+    class Opts:
+        def as_dict(self):
+            return {"band_hz": (np.float32(2.5), 400)}
+
+    value = {1: np.array([1.5, np.nan, np.inf, -np.inf]), "ok": np.bool_(True),
+             "n": np.int64(3), "opts": Opts(), "none": None, "path": Path("a/b")}
+    text = json.dumps(json_safe(value), allow_nan=False, sort_keys=True)
+    assert json.loads(text) == {"1": [1.5, None, None, None], "ok": True, "n": 3,
+                                "opts": {"band_hz": [2.5, 400]}, "none": None, "path": "a/b"}
