@@ -28,6 +28,7 @@ from rrrvib.excite.stage import run_import
 from rrrvib.io import excite_file
 from rrrvib.io.excite_file import read_excite
 from rrrvib.io.synth_file import read_synth
+from rrrvib.io.validate_file import read_validation
 from rrrvib.io.artifact import read_artifact, write_artifact
 
 MIN_EXAMPLES = 200
@@ -104,7 +105,7 @@ READERS = {
     "read_excite": ("excite", read_excite),
     "read_artifact(identify)": ("identify", lambda p: read_artifact(p, "identify")),
     "read_synth (read_artifact(synth) + design)": ("synth", read_synth),
-    "read_artifact(validate)": ("validate", lambda p: read_artifact(p, "validate")),
+    "read_validation": ("validate", read_validation),
 }
 
 

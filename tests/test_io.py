@@ -230,3 +230,20 @@ def test_json_safe_writes_non_finite_numbers_as_null_and_numpy_as_python():
     text = json.dumps(json_safe(value), allow_nan=False, sort_keys=True)
     assert json.loads(text) == {"1": [1.5, None, None, None], "ok": True, "n": 3,
                                 "opts": {"band_hz": [2.5, 400]}, "none": None, "path": "a/b"}
+
+
+def test_validation_result_round_trip(tmp_path):
+    from rrrvib.io.validate_file import read_validation, validate_tree
+
+    out = tmp_path / "v.h5"
+    arrays = {"freq": {"y": {"L": np.array([1 + 2j, 3 - 1j])}}}
+    write_artifact(out, "validate", validate_tree({"passed": True, "gm_db": np.inf}, arrays),
+                   config_text="", seed=0)
+    res = read_validation(out)
+    assert res.summary == {"passed": True, "gm_db": None}
+    np.testing.assert_array_equal(res.arrays["freq"]["y"]["L"], [1 + 2j, 3 - 1j])
+    with h5py.File(out, "a") as fh:
+        del fh["summary_json"]
+        fh["summary_json"] = "[1, 2"
+    with pytest.raises(DataFormatError, match="'summary_json' is not JSON text"):
+        read_validation(out)

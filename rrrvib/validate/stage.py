@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import click
 
 from ..io.artifact import Artifact, root_attrs, write_artifact
@@ -12,8 +10,7 @@ from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir, write_json
 from ..io.provenance import file_sha256, recorded_inputs
 from ..io.synth_file import design, read_identification
-
-STAGE = "validate"
+from ..io.validate_file import STAGE, validate_tree
 
 
 def read_input(path) -> Artifact:
@@ -60,9 +57,8 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     frf = read_identification(art).frf_arrays()
     result = run_validation(design(art).validation_design(), frf, cfg, progress=progress)
     summary = result["summary"]
-    tree = {"summary_json": json.dumps(summary, sort_keys=True), "arrays": result["arrays"]}
-    write_artifact(out, STAGE, tree, config_text=config_text, seed=cfg["seed"],
-                   inputs={"synth": art}, force=force)
+    write_artifact(out, STAGE, validate_tree(summary, result["arrays"]), config_text=config_text,
+                   seed=cfg["seed"], inputs={"synth": art}, force=force)
     recorded = root_attrs(out)
     synth_sha = recorded_inputs(recorded)["synth"]["sha256"]
     provenance = {"inputs": {"synth": f"{art.path} sha256 {synth_sha}"},
