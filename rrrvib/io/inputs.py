@@ -11,6 +11,7 @@ from concurrent.futures import Future
 
 from .artifact import Artifact, read_artifact
 from .background import in_background
+from .provenance import check_upstream, prefetch_upstream
 
 #: stage -> (stage of its input artifact, large datasets it loads; ``None``: all). Datasets
 #: below 64 KiB (models, filters, axes) are always loaded.
@@ -22,9 +23,9 @@ STAGE_INPUTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
 
 
 def _read_identification(art: Artifact) -> None:
-    from .synth_file import read_identification
+    from .synth_file import read_identification_artifact
 
-    read_identification(art)
+    read_identification_artifact(art)
 
 
 #: stage -> what else its input leads it to read, done right after the input (validate: the
@@ -36,9 +37,12 @@ def read_stage_input(stage: str, path) -> Artifact:
     """Read and check the input artifact of ``stage`` (only the datasets it uses) and what it
     refers to that the stage reads too."""
     kind, only = STAGE_INPUTS[stage]
-    art = read_artifact(path, kind, only=only)
-    if stage in _THEN:
-        _THEN[stage](art)
+    then = _THEN.get(stage)
+    art = read_artifact(path, kind, only=only, check_provenance=then is None)
+    if then is not None:  # read what it refers to while the hashes of its inputs are computed
+        prefetch_upstream(art.attrs)
+        then(art)
+        check_upstream(art.path, art.attrs)
     return art
 
 

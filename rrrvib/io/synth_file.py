@@ -24,7 +24,8 @@ from .jsonsafe import json_safe
 from .provenance import file_sha256, recorded_inputs
 
 __all__ = ["STAGE", "SynthAxis", "SynthDesign", "synth_tree", "is_verified", "check_verification",
-           "design", "read_synth", "identification_path", "read_identification"]
+           "design", "read_synth", "identification_path", "read_identification_artifact",
+           "read_identification"]
 
 STAGE = "synth"
 
@@ -212,6 +213,12 @@ def identification_path(art: Artifact) -> Path:
     DataFormatError
         No record, no file, or a file whose content is not the one the design was made from.
     """
+    path, sha256 = _locate_identification(art)
+    _check_identification(art, path, sha256)
+    return path
+
+
+def _locate_identification(art: Artifact) -> tuple[Path, str]:
     rec = recorded_inputs(art.attrs).get("identify")
     if not rec or not rec.get("path") or not rec.get("sha256"):
         raise DataFormatError(f"{art.path}: records no input 'identify' (path and sha256); "
@@ -223,36 +230,45 @@ def identification_path(art: Artifact) -> Path:
         raise DataFormatError(f"{art.path}: its identification {recorded} is missing (validate "
                               "reads the measured FRFs there); restore it or re-run rrrvib "
                               "identify and synth")
-    if file_sha256(found) != rec["sha256"]:
-        raise DataFormatError(f"{art.path}: its identification {found} changed after the design "
+    return found, str(rec["sha256"])
+
+
+def _check_identification(art: Artifact, path: Path, sha256: str) -> None:
+    if file_sha256(path) != sha256:
+        raise DataFormatError(f"{art.path}: its identification {path} changed after the design "
                               "was made (sha256 differs from the recorded one); re-run rrrvib "
                               "synth")
-    return found
 
 
-_READ: dict[tuple, IdentResult] = {}
+_READ: dict[tuple, Artifact] = {}
 _READ_LOCK = threading.Lock()
 
 
-def read_identification(art: Artifact) -> IdentResult:
-    """The identification of the design ``art`` (:func:`identification_path`), with the
+def read_identification_artifact(art: Artifact) -> Artifact:
+    """The identify artifact of the design ``art`` (:func:`identification_path`), with the
     measured FRFs loaded (:data:`IDENT_FOR_VALIDATE`).
 
     Read once per design file as read (``art.snapshot``): a background read of the design
-    (:mod:`rrrvib.io.inputs`) reads it too, and the stage then collects the result.
+    (:mod:`rrrvib.io.inputs`) reads it too, and the stage then collects it.
     """
     key = art.snapshot
     with _READ_LOCK:
         done = _READ.get(key) if key is not None else None
     if done is not None:
         return done
-    path = identification_path(art)
-    # its own upstream (the excitation) is not the design's concern: the hash above ties the
-    # identification to the design
-    result = identification(read_artifact(path, "identify", only=IDENT_FOR_VALIDATE,
-                                          check_provenance=False))
+    path, sha256 = _locate_identification(art)
+    # read while its hash is computed (prefetched); its own upstream (the excitation) is not the
+    # design's concern: the hash ties the identification to the design
+    ident = read_artifact(path, "identify", only=IDENT_FOR_VALIDATE, check_provenance=False)
+    _check_identification(art, path, sha256)
     if key is not None:
         with _READ_LOCK:
             _READ.clear()
-            _READ[key] = result
-    return result
+            _READ[key] = ident
+    return ident
+
+
+def read_identification(art: Artifact) -> IdentResult:
+    """The :class:`IdentResult` of the identification of the design ``art``
+    (:func:`read_identification_artifact`)."""
+    return identification(read_identification_artifact(art))

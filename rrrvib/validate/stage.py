@@ -9,7 +9,7 @@ from ..io.atomic import check_output
 from ..io.inputs import read_stage_input
 from ..io.byproducts import by_product, prepare_dir, write_json
 from ..io.provenance import file_sha256, recorded_inputs
-from ..io.synth_file import design, read_identification
+from ..io.synth_file import design, read_identification, read_identification_artifact
 from ..io.validate_file import STAGE, validate_tree
 
 
@@ -26,7 +26,7 @@ def check_input(art: Artifact) -> Artifact:
     stable nominal loop, as written by the synth stage after its independent checks.
     """
     design(art)  # refuses a controller without a passed verification record
-    read_identification(art)
+    read_identification_artifact(art)
     return art
 
 
