@@ -17,6 +17,7 @@ import control
 import numpy as np
 from scipy.linalg import expm
 
+from ..freqresp import freqresp_points
 from ..robot.flexible import N_WORK, state_derivative_nb
 from ..robot.kinematics import force_map_nb
 from ..robot.params import TwinParams
@@ -39,6 +40,11 @@ class LinearTwin:
         ``accel_3_m_s2`` without noise.
     sys_accel_true : control.StateSpace
         Same input, output the true specific force of the tip in frame 3 (no sensor dynamics).
+    sys_torque : control.StateSpace
+        Discrete model from a torque disturbance added at the robot's joints [N m] (3) to the
+        torque the controller commands, ``tau_q`` of eq. (5) plus the compensator's eq. (10)
+        share [N m] (3). Loop ``j`` broken at joint ``j``'s torque, the others closed:
+        ``L_j = -T_jj / (1 + T_jj)`` (:func:`joint_loop`).
     poles_z : ndarray
         All closed-loop poles (z-plane).
     freq_y_hz, damping_y, freq_z_hz, damping_z : ndarray (2,)
@@ -53,6 +59,7 @@ class LinearTwin:
 
     sys_accel: control.StateSpace
     sys_accel_true: control.StateSpace
+    sys_torque: control.StateSpace
     poles_z: np.ndarray
     freq_y_hz: np.ndarray
     damping_y: np.ndarray
@@ -193,13 +200,38 @@ def linearize(params: TwinParams, q_config, compensator=None) -> LinearTwin:
     B_cl = np.vstack([Gam @ Fm, Fm, np.zeros((9, 3)), np.zeros((3, 3)), np.zeros((nc, 3))])
     sys_s = control.ss(A_cl, B_cl, E_s, np.zeros((3, 3)), T)
     sys_t = control.ss(A_cl, B_cl, E_y, np.zeros((3, 3)), T)
+    B_tau = np.vstack([Gam, np.eye(3), np.zeros((12 + nc, 3))])
+    sys_tau = control.ss(A_cl, B_tau, E_tau, np.zeros((3, 3)), T)
     poles, vecs = np.linalg.eig(A_cl)
     freq, damp = _classify_modes(poles, vecs, T, params, max(c.bandwidth_hz))
-    return LinearTwin(sys_accel=sys_s, sys_accel_true=sys_t, poles_z=poles,
+    return LinearTwin(sys_accel=sys_s, sys_accel_true=sys_t, sys_torque=sys_tau, poles_z=poles,
                       freq_y_hz=freq[:2], damping_y=damp[:2], freq_z_hz=freq[2:],
                       damping_z=damp[2:], q_eq_rad=zeta_eq[:3].copy(),
                       modal_eq_m=zeta_eq[3:].copy(), tau_eq_nm=tau_eq, plant_a=Ac_, plant_b=Bc_,
                       plant_c=Ca, plant_d=Da)
+
+
+def joint_loop(lin: LinearTwin, joint: int, freq_hz) -> np.ndarray:
+    """Loop of the motion controller broken at one joint's torque, the other joints closed.
+
+    Parameters
+    ----------
+    lin : LinearTwin
+    joint : int
+        0, 1 or 2.
+    freq_hz : array_like
+        Frequencies [Hz], below the Nyquist frequency.
+
+    Returns
+    -------
+    ndarray, complex
+        ``L_j`` on ``freq_hz``, negative-feedback convention (``S = 1 / (1 + L_j)``): from the
+        closed-loop ``T_jj`` of ``sys_torque`` (disturbance ``d`` -> commanded ``u``, applied
+        ``u + d``), ``u = -L_j (u + d)`` gives ``L_j = -T_jj / (1 + T_jj)``. The sampled path
+        (ZOH, encoder, observer, computation order) is the one the kernel runs.
+    """
+    T_jj = freqresp_points(lin.sys_torque[joint, joint], freq_hz)
+    return -T_jj / (1.0 + T_jj)
 
 
 def z_to_s(poles_z, dt):
