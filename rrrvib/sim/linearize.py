@@ -17,7 +17,7 @@ import control
 import numpy as np
 from scipy.linalg import expm
 
-from ..freqresp import freqresp_points
+from ..analysis.freqresp import freqresp_points
 from ..robot.flexible import N_WORK, state_derivative_nb
 from ..robot.kinematics import force_map_nb
 from ..robot.params import TwinParams

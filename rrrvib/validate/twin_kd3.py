@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..freqresp import freqresp_evaluator
+from ..analysis.freqresp import freqresp_evaluator
+from ..analysis.margins import loop_margins
 from ..sim.linearize import LinearTwin, joint_loop, linearize
-from ..synth.margins import loop_margins
 from .experiments import AXIS_INDEX, raised_kd3
 
 __all__ = ["mode_peak", "joint_margins", "kd3_point", "kd3_curve", "KD3_SCALES"]
@@ -63,7 +63,7 @@ def joint_margins(lin: LinearTwin, joint: int = 2, freq_hz=None):
 
     Returns
     -------
-    rrrvib.synth.margins.LoopMargins
+    rrrvib.analysis.margins.LoopMargins
     """
     if freq_hz is None:
         nyquist_hz = 0.5 / float(lin.sys_torque.dt)
