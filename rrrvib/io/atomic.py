@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 import threading
 from pathlib import Path
@@ -101,3 +102,62 @@ def atomic_path(path: str | Path, force: bool = False):
             os.fsync(dfd)
         finally:
             os.close(dfd)
+
+
+def _fsync_file(path) -> None:
+    with open(path, "rb") as fh:
+        os.fsync(fh.fileno())
+
+
+@contextlib.contextmanager
+def atomic_files(directory: str | Path, names, force: bool = False):
+    """Yield a temporary directory; on success move the files written there into ``directory``.
+
+    ``names`` are the files the caller will write (checked before anything is computed: an
+    existing one needs ``force``). When ``directory`` does not exist, the temporary directory
+    is created beside it and renamed to it, so the set appears at once; otherwise each file is
+    renamed into ``directory``. On any exception the temporary directory is removed and
+    ``directory`` is left as it was.
+    """
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise OutputError(f"{directory}: exists and is not a directory")
+    if directory.is_dir():
+        for name in names:
+            if (directory / name).exists() and not force:
+                raise OutputError(f"{directory / name}: output exists (use --force to overwrite)")
+        check_output(directory / f".{directory.name}.probe", force=True)
+        where = directory
+    else:
+        where = check_output(directory, force=False).parent
+    _checkpoint()
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", suffix=".tmp", dir=where))
+    except OSError as exc:
+        raise OutputError(f"{directory}: cannot create files in {where}: "
+                          f"{exc.strerror or exc}") from None
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        yield tmp
+        _checkpoint()
+        try:
+            written = sorted(tmp.iterdir())
+            for p in written:
+                os.chmod(p, 0o666 & ~umask)
+                _fsync_file(p)
+            _checkpoint()
+            if where is directory:
+                for p in written:
+                    os.replace(p, directory / p.name)
+                    committed.append(directory / p.name)
+                tmp.rmdir()
+            else:
+                os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would make the directory private
+                os.rename(tmp, directory)
+                committed.append(directory)
+        except OSError as exc:
+            raise OutputError(f"{directory}: cannot write: {exc.strerror or exc}") from None
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -1,0 +1,7 @@
+"""Deployment of a designed compensator: C99 code for a real-time target, CSV for spreadsheets.
+
+:mod:`.realization` chooses the state-space realisation the target runs, :mod:`.test_vectors`
+makes the input signals and their expected outputs, :mod:`.codegen_c` writes the C source,
+header and test harness, :mod:`.csv_export` the measured FRFs and the models' frequency
+responses as CSV tables, and :mod:`.stage` reads a synth artifact and writes the files.
+"""

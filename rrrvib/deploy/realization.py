@@ -1,0 +1,93 @@
+"""The realisation of ``K_impl = -C F`` that a real-time target runs, and its float32 error.
+
+The accelerometer bandpass ``F`` and the compensator ``C`` run as the synth stage's loop runs
+them, in series (``v = F y``, ``u = -C v``), each as a discrete state-space system in its
+balanced realisation: equal controllability and observability gramians, so rounding errors of
+the state update are neither amplified on the way in nor on the way out. Each stage computes
+``out_k = C x_k + D in_k``, ``x_{k+1} = A x_k + B in_k``; the sign of ``-C`` is folded into its
+output matrices (an exact operation in floating point).
+
+Measured on the default run's design (``F`` 10 states, ``C`` 24; 15 000 samples of noise, step
+and sine; error relative to the output rms, float32 emulated with numpy): balanced ``F`` and
+``C`` in series 1.6e-12 in float64, 7.7e-6 in float32; the stored realisation of ``K_impl``
+(``F`` as a cascade of sections) 3.8e-5 in float32; a balanced realisation of ``K_impl`` as
+one system drops five states of nearly cancelled poles and zeros and is 6.8e-8 off in float64;
+a cascade of 17 second-order sections (direct form II transposed, zeros paired to the nearest
+poles) 3.6e-4 in float32 — rounding its coefficients to float32 undoes those near
+cancellations. The two balanced stages cost ``n_F^2 + n_C^2 + 2 (n_F + n_C) + 2``
+multiply-adds a sample (746 here; under 1 MFLOP/s at 1 kHz).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import control as ct
+
+from ..freqresp import ss_matrices
+from ..synth.reduce import balanced_truncation
+
+__all__ = ["balanced_realization", "compensator_stages", "ss_recursion", "cascade_recursion"]
+
+
+def balanced_realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B, C, D)`` of the balanced realisation of the stable discrete SISO system ``sys``.
+
+    The full-order square-root balanced truncation of :mod:`rrrvib.synth.reduce`; raises
+    ``ValueError`` when ``sys`` is unstable or when balancing would drop states (the result
+    would then not be a similarity transform of ``sys``).
+    """
+    sys = ct.ss(sys)
+    if sys.nstates and np.any(np.abs(np.linalg.eigvals(np.asarray(sys.A, float))) >= 1.0):
+        raise ValueError("poles on or outside the unit circle")
+    bal, _ = balanced_truncation(sys, sys.nstates)
+    if bal.nstates != sys.nstates:
+        raise ValueError(f"{sys.nstates - bal.nstates} of its {sys.nstates} states are "
+                         "uncontrollable or unobservable")
+    return ss_matrices(bal)
+
+
+def compensator_stages(F_d, C_d) -> list[tuple]:
+    """``[F, -C]`` as balanced ``(A, B, C, D)`` stages: ``u = (-C)(F y)`` is ``K_impl y``."""
+    Af, Bf, Cf, Df = balanced_realization(F_d)
+    Ac, Bc, Cc, Dc = balanced_realization(C_d)
+    return [(Af, Bf, Cf, Df), (Ac, Bc, -Cc, -Dc)]
+
+
+def ss_recursion(A, B, C, D, y, dtype=np.float64) -> np.ndarray:
+    """Run ``u_k = C x_k + D y_k``, ``x_{k+1} = A x_k + B y_k`` from ``x_0 = 0`` in ``dtype``.
+
+    With ``dtype=np.float32`` every coefficient, the input and every operation are float32
+    (numpy rounds each product and sum), as on a target with a single-precision FPU; the
+    order of the summations differs from a C loop, their rounding statistics do not.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        SISO state-space matrices (shapes ``(n, n), (n, 1), (1, n), (1, 1)``).
+    y : array_like, shape (N,)
+        Input sequence.
+
+    Returns
+    -------
+    ndarray, shape (N,), float64
+        The outputs (float32 values, exactly, for ``dtype=np.float32``).
+    """
+    A = np.asarray(A, dtype)
+    n = A.shape[0]
+    B = np.asarray(B, dtype).reshape(n)
+    C = np.asarray(C, dtype).reshape(n)
+    d = np.asarray(D, dtype).reshape(-1)[0]
+    y = np.asarray(y, dtype).reshape(-1)
+    x = np.zeros(n, dtype)
+    u = np.empty(y.size, dtype)
+    for k, yk in enumerate(y):
+        u[k] = C @ x + d * yk
+        x = A @ x + B * yk
+    return u.astype(np.float64)
+
+
+def cascade_recursion(stages, y, dtype=np.float64) -> np.ndarray:
+    """:func:`ss_recursion` of each stage in turn, the output of one the input of the next."""
+    for abcd in stages:
+        y = ss_recursion(*abcd, y, dtype)
+    return y
