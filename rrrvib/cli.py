@@ -333,6 +333,35 @@ def run(config_path, run_dir):
         raise_failed()
 
 
+@main.command()
+@click.argument("synth_file", type=click.Path(dir_okay=False))
+@click.option("--c", "c_dir", default=None, type=click.Path(file_okay=False),
+              help="Write C99 source, header, test harness and test vectors into this directory.")
+@click.option("--csv", "csv_dir", default=None, type=click.Path(file_okay=False),
+              help="Write the measured FRFs and the models' frequency responses as CSV here.")
+@click.option("--force", is_flag=True, help="Overwrite existing files of the export.")
+@click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
+def export(synth_file, c_dir, csv_dir, force, debug):
+    """Export the compensator of a synth result as C code for a real-time target (--c DIR)
+    and its data as CSV tables for spreadsheets (--csv DIR); see docs/deployment.md.
+
+    Example: rrrvib export runs/default/synth.h5 --c deploy/ --csv tables/
+    """
+    if c_dir is None and csv_dir is None:
+        raise click.UsageError("give --c DIR, --csv DIR or both")
+    for out_dir, kind in ((c_dir, "c"), (csv_dir, "csv")):
+        if out_dir is not None:
+            _export(synth_file=synth_file, output=out_dir, kind=kind, force=force, debug=debug)
+
+
+@stage_command("export")
+def _export(synth_file, output, kind, force):
+    from .deploy.stage import export_c, export_csv
+
+    paths = (export_c if kind == "c" else export_csv)(synth_file, output, force=force)
+    click.echo(f"wrote {len(paths)} files into {output}")
+
+
 def raise_failed():
     from .errors import RrrvibError
 
