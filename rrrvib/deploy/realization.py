@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import control as ct
 
-from ..freqresp import ss_matrices
+from ..freqresp import freqresp_points, ss_matrices
 from ..synth.reduce import balanced_truncation
 
 __all__ = ["balanced_realization", "compensator_stages", "ss_recursion", "cascade_recursion"]
@@ -32,17 +32,22 @@ __all__ = ["balanced_realization", "compensator_stages", "ss_recursion", "cascad
 def balanced_realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(A, B, C, D)`` of the balanced realisation of the stable discrete SISO system ``sys``.
 
-    The full-order square-root balanced truncation of :mod:`rrrvib.synth.reduce`; raises
-    ``ValueError`` when ``sys`` is unstable or when balancing would drop states (the result
-    would then not be a similarity transform of ``sys``).
+    The full-order square-root balanced truncation of :mod:`rrrvib.synth.reduce`. States whose
+    Hankel singular value is below ``1e-14`` of the largest (uncontrollable or unobservable to
+    rounding) are left out; the result must then still match the response of ``sys`` to
+    ``1e-10`` of its peak on a grid up to Nyquist, else ``ValueError``. Unstable systems raise
+    ``ValueError`` too.
     """
     sys = ct.ss(sys)
     if sys.nstates and np.any(np.abs(np.linalg.eigvals(np.asarray(sys.A, float))) >= 1.0):
         raise ValueError("poles on or outside the unit circle")
     bal, _ = balanced_truncation(sys, sys.nstates)
     if bal.nstates != sys.nstates:
-        raise ValueError(f"{sys.nstates - bal.nstates} of its {sys.nstates} states are "
-                         "uncontrollable or unobservable")
+        f = np.linspace(0.0, 0.5 / float(sys.dt), 2001)
+        h, hb = freqresp_points(sys, f), freqresp_points(bal, f)
+        if np.max(np.abs(hb - h)) > 1e-10 * np.max(np.abs(h)):
+            raise ValueError(f"{sys.nstates - bal.nstates} of its {sys.nstates} states are "
+                             "uncontrollable or unobservable and balancing them changes it")
     return ss_matrices(bal)
 
 
