@@ -26,17 +26,11 @@ _C_DATASETS = ("controller", "plant", "filter")
 
 
 def read_synth(path, *, frf: bool = True) -> Artifact:
-    """Read a synth artifact (the measured FRFs only with ``frf``) and check its controllers'
-    verification records."""
-    from ..synth.stage import read_design
+    """Read a synth artifact (the measured FRFs only with ``frf``); refuse controllers without
+    a passed verification record (as validate does)."""
+    from ..validate.stage import check_input
 
-    art = read_artifact(path, "synth", only=None if frf else _C_DATASETS)
-    try:
-        read_design(art)  # refuses a controller without a passed verification record
-    except (KeyError, IndexError, ValueError, TypeError, np.linalg.LinAlgError) as exc:
-        raise DataFormatError(f"{art.path}: not a usable synth result: {type(exc).__name__}: "
-                              f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
-    return art
+    return check_input(read_artifact(path, "synth", only=None if frf else _C_DATASETS))
 
 
 def _provenance(art: Artifact) -> str:
@@ -120,7 +114,6 @@ def export_csv(synth_path, out_dir, *, force: bool = False) -> list[Path]:
     from .csv_export import csv_tables
 
     art = read_synth(synth_path, frf=True)
-    tables = None
     names = csv_tables(art, names_only=True)
     with atomic_files(Path(out_dir), names, force=force) as tmp:
         tables = csv_tables(art)
