@@ -182,6 +182,7 @@ def main():
       synth     H-infinity compensator by LMI synthesis (interior-point SDP), verified
       validate  closed-loop checks on the measured FRFs and time-domain experiments on the twin
       run       all stages in a run directory (what `make pipeline` does)
+      export    the compensator as C99 for a real-time target, the data as CSV
 
     Exit status: 0 success, 1 failure, 2 usage error.
     """
@@ -358,7 +359,12 @@ def export(synth_file, c_dir, csv_dir, force, debug):
 def _export(synth_file, output, kind, force):
     from .deploy.stage import export_c, export_csv
 
-    paths = (export_c if kind == "c" else export_csv)(synth_file, output, force=force)
+    if kind == "c":
+        paths, notes = export_c(synth_file, output, force=force)
+        for note in notes:
+            click.echo(note)
+    else:
+        paths = export_csv(synth_file, output, force=force)
     click.echo(f"wrote {len(paths)} files into {output}")
 
 

@@ -81,6 +81,7 @@ def c_dir(synth_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("c") / "deploy"
     r = invoke("export", synth_file, "--c", out)
     assert r.exit_code == 0, r.output
+    assert "axis y: F " in r.output and "float32 " in r.output  # the summary line
     return out
 
 
@@ -269,11 +270,21 @@ def test_bad_input_one_line_and_nothing_written(synth_file, tmp_path):
 def test_interrupted_export_leaves_nothing(synth_file, tmp_path, monkeypatch):
     """A failure while the files are written leaves no directory and no temporary files."""
     import rrrvib.deploy.codegen_c as codegen
+    import rrrvib.deploy.test_vectors as test_vectors
 
     def boom(*_a, **_k):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(codegen, "harness_source", boom)
+    monkeypatch.setattr(codegen, "harness_source", boom)  # after the header and source
+    monkeypatch.setattr(test_vectors, "N_SEGMENT", 200)
     r = invoke("export", synth_file, "--c", tmp_path / "deploy")
     assert r.exit_code == 1 and "disk on fire" in r.output
     assert list(tmp_path.iterdir()) == []
+    # into an existing directory, with --force: the earlier file stays as it was
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / f"{BASENAME}.h").write_text("an earlier header\n")
+    r = invoke("export", synth_file, "--c", old, "--force")
+    assert r.exit_code == 1 and "disk on fire" in r.output
+    assert [p.name for p in old.iterdir()] == [f"{BASENAME}.h"]
+    assert (old / f"{BASENAME}.h").read_text() == "an earlier header\n"

@@ -78,10 +78,11 @@ def compensator_codes(art: Artifact, n_segment: int | None = None) -> tuple[list
     return codes, vectors
 
 
-def export_c(synth_path, out_dir, *, force: bool = False) -> list[Path]:
+def export_c(synth_path, out_dir, *, force: bool = False) -> tuple[list[Path], list[str]]:
     """Write the C header, source, test harness and test vectors of every axis into ``out_dir``.
 
-    Returns the paths written. Warns when the float32 error measured at export exceeds the
+    Returns the paths written and one line per axis: its states and the errors measured on
+    the test vectors. Warns when the float32 error measured at export exceeds the
     bound the harness checks (:data:`~.codegen_c.F32_REL_BOUND`).
     """
     from .codegen_c import (BASENAME, F32_REL_BOUND, c_source, file_names, harness_source,
@@ -106,7 +107,10 @@ def export_c(synth_path, out_dir, *, force: bool = False) -> list[Path]:
         if c.f32_error > F32_REL_BOUND:
             warnings.warn(f"axis {c.axis}: float32 error {c.f32_error:.2e} of the output rms "
                           f"exceeds {F32_REL_BOUND:g}; use the float64 variant", RuntimeWarning)
-    return [out_dir / n for n in names]
+    notes = [f"axis {c.axis}: F {c.n_states[0]} + C {c.n_states[1]} states at {c.fs_hz:g} Hz; "
+             f"error on the test vectors / output rms: float64 {c.f64_error:.1e}, "
+             f"float32 {c.f32_error:.1e} (bound {F32_REL_BOUND:g})" for c in codes]
+    return [out_dir / n for n in names], notes
 
 
 def export_csv(synth_path, out_dir, *, force: bool = False) -> list[Path]:

@@ -110,7 +110,7 @@ def _fsync_file(path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_files(directory: str | Path, names, force: bool = False):
+def atomic_files(directory: str | Path, names: list[str], force: bool = False):
     """Yield a temporary directory; on success move the files written there into ``directory``.
 
     ``names`` are the files the caller will write (checked before anything is computed: an
@@ -126,7 +126,8 @@ def atomic_files(directory: str | Path, names, force: bool = False):
         for name in names:
             if (directory / name).exists() and not force:
                 raise OutputError(f"{directory / name}: output exists (use --force to overwrite)")
-        check_output(directory / f".{directory.name}.probe", force=True)
+        for name in names[:1]:  # writable, also where os.access cannot tell
+            check_output(directory / name, force=True)
         where = directory
     else:
         where = check_output(directory, force=False).parent
