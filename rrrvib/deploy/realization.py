@@ -7,14 +7,24 @@ the state update are neither amplified on the way in nor on the way out. Each st
 ``out_k = C x_k + D in_k``, ``x_{k+1} = A x_k + B in_k``; the sign of ``-C`` is folded into its
 output matrices (an exact operation in floating point).
 
-Measured on the default run's design (``F`` 10 states, ``C`` 24; 15 000 samples of noise, step
-and sine; error relative to the output rms, float32 emulated with numpy): balanced ``F`` and
-``C`` in series 1.6e-12 in float64, 7.7e-6 in float32; the stored realisation of ``K_impl``
-(``F`` as a cascade of sections) 3.8e-5 in float32; a balanced realisation of ``K_impl`` as
-one system drops five states of nearly cancelled poles and zeros and is 6.8e-8 off in float64;
-a cascade of 17 second-order sections (direct form II transposed, zeros paired to the nearest
-poles) 3.6e-4 in float32 — rounding its coefficients to float32 undoes those near
-cancellations. The two balanced stages cost ``n_F^2 + n_C^2 + 2 (n_F + n_C) + 2``
+Measured on the default run's design (``F`` 10 states, ``C`` 24) on the test vectors of
+:mod:`.test_vectors` (15 000 samples of noise, step and sine), the worst error relative to the
+output rms against the float64 recursion of the stored ``K_impl``, float32 emulated with numpy
+(``tests/test_export_c.py`` measures the compiled C):
+
+============================================================  =========  =========
+realisation                                                   float64    float32
+============================================================  =========  =========
+``F`` and ``-C``, each balanced, in series (what is exported)  1.6e-12    1.2e-5
+the stored ``K_impl`` (``F`` as a cascade of sections)         0          3.8e-5
+one balanced realisation of ``K_impl`` (drops 5 of 34 states)  6.8e-8     6.6e-6
+17 second-order sections, direct form II transposed            1.2e-12    2.5e-4
+============================================================  =========  =========
+
+One balanced ``K_impl`` leaves out five states of nearly cancelled poles and zeros and is then
+not the loop's system to float64 precision; the sections lose those near cancellations when
+their coefficients are rounded to float32. The compiled C of the exported form: 1.6e-12 and
+1.1e-5 (docs/deployment.md). The two balanced stages cost ``n_F^2 + n_C^2 + 2 (n_F + n_C) + 2``
 multiply-adds a sample (746 here; under 1 MFLOP/s at 1 kHz).
 """
 
