@@ -48,9 +48,9 @@ def compensator_codes(art: Artifact, n_segment: int | None = None) -> tuple[list
         axis -> ``(y, u_ref)``: input [m/s^2] and the float64 recursion of the stored
         ``K_impl`` [N].
     """
+    from ..synth.design import filter_ss
     from ..synth.stage import read_design
     from .codegen_c import CompensatorCode
-    from ..synth.design import filter_ss
     from .realization import cascade_recursion, compensator_stages
     from .test_vectors import N_SEGMENT, expected_output, relative_error, vector_input
 
