@@ -21,7 +21,7 @@ from click.testing import CliRunner
 from rrrvib.cli import main
 from rrrvib.config import parse_config
 from rrrvib.deploy.codegen_c import BASENAME, F32_REL_BOUND, F64_REL_BOUND, vectors_name
-from rrrvib.deploy.stage import read_synth
+from rrrvib.deploy.source import read_synth, stored_compensator
 from rrrvib.deploy.test_vectors import read_vectors_csv, relative_error
 from rrrvib.io.artifact import write_artifact
 from rrrvib.synth.stage import read_input, run_synth
@@ -89,9 +89,8 @@ def _design(synth_file):
     """The stored compensator, bandpass and implemented compensator of axis y."""
     art = read_synth(synth_file, frf=False)
     dt = 1.0 / float(art.get("fs_hz"))
-    g = art.get("controller/y/discrete")
     k = art.get("controller/y/implemented")
-    C_d = ct.ss(g["A"], g["B"], g["C"], g["D"], dt)
+    C_d = stored_compensator(art, "y")
     K = ct.ss(k["A"], k["B"], k["C"], k["D"], dt)
     F_ba = (np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float))
     return C_d, F_ba, K, dt

@@ -3,5 +3,6 @@
 :mod:`.realization` chooses the state-space realisation the target runs, :mod:`.test_vectors`
 makes the input signals and their expected outputs, :mod:`.codegen_c` writes the C source,
 header and test harness, :mod:`.csv_export` the measured FRFs and the models' frequency
-responses as CSV tables, and :mod:`.stage` reads a synth artifact and writes the files.
+responses as CSV tables; :mod:`.source` reads what they need of a synth artifact and
+:mod:`.stage` writes the files.
 """

@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 import control as ct
 
-from ..freqresp import freqresp_points
+from ..analysis.freqresp import freqresp_points
+from ..analysis.loop import loop_points
+from .source import stored_compensator
 from ..validate.experiments import AXIS_INDEX
 
 __all__ = ["N_MODEL_POINTS", "csv_text", "table_names", "csv_tables", "model_responses"]
@@ -101,7 +103,8 @@ def _fits(art, axis: str) -> list:
     return [ct.tf(n, d) for n, d in zip(ident.get(f"fit/{axis}/num"), ident.get(f"fit/{axis}/den"))]
 
 
-def model_responses(G_nom, W_m, weights: dict, F_d, C_d, P_d, fits=(), n_points: int = N_MODEL_POINTS):
+def model_responses(G_nom, W_m, weights: dict, F_d, C_d, K_impl, P_d, fits=(),
+                    n_points: int = N_MODEL_POINTS):
     """Columns of the models' frequency responses (see the module docstring).
 
     Parameters
@@ -110,14 +113,15 @@ def model_responses(G_nom, W_m, weights: dict, F_d, C_d, P_d, fits=(), n_points:
         Continuous nominal model [(m/s^2)/N] and uncertainty bound [1].
     weights : dict
         ``W_p``, ``W_u``, ``W_t`` (continuous), each optional.
-    F_d, C_d, P_d : control.StateSpace
-        Discrete bandpass, compensator and ZOH nominal plant at one sample time.
+    F_d, C_d, K_impl, P_d : control.StateSpace
+        Discrete bandpass, compensator, implemented compensator ``-C F`` and ZOH nominal
+        plant at one sample time.
     fits : sequence of control LTI
         Continuous fits per configuration.
     """
     dt = float(C_d.dt)
     f = np.geomspace(0.5, 0.499 / dt, n_points)
-    L = -1.0 * freqresp_points(P_d, f) * freqresp_points(ct.ss(-1.0 * (C_d * F_d)), f)
+    L = loop_points(freqresp_points(P_d, f), f, K_impl)
     cols = {"freq [Hz]": f}
     cols.update(_bode_columns("G_nom", _ACCEL_PER_FORCE, freqresp_points(ct.ss(G_nom), f),
                               unwrap=True))
@@ -138,7 +142,8 @@ def model_responses(G_nom, W_m, weights: dict, F_d, C_d, P_d, fits=(), n_points:
 
 def _model_table(art, axis: str) -> str:
     from ..config import parse_config
-    from ..synth.design import discretize_plant, filter_ss, synth_config
+    from ..analysis.lti import discretize_plant
+    from ..synth.design import filter_ss, synth_config
     from ..synth.stage import read_design, synth_axes
 
     design = read_design(art)
@@ -146,12 +151,11 @@ def _model_table(art, axis: str) -> str:
     d = design[axis]
     cfg = parse_config(art.config_text, f"{art.path} (recorded config)")
     delay = int(synth_config(synth_axes(cfg)[1])["delay_samples"])
-    grp = art.get(f"controller/{axis}/discrete")
-    C_d = ct.ss(grp["A"], grp["B"], grp["C"], grp["D"], dt)
     plant = art.get(f"plant/{axis}")
     weights = {k: ct.tf(np.asarray(plant[k]["num"], float), np.asarray(plant[k]["den"], float))
                for k in ("W_p", "W_u", "W_t") if k in plant}
-    cols = model_responses(d["G_nom"], d["W_m"], weights, filter_ss(d["F_ba"], dt), C_d,
+    cols = model_responses(d["G_nom"], d["W_m"], weights, filter_ss(d["F_ba"], dt),
+                           stored_compensator(art, axis), d["K_impl"],
                            discretize_plant(d["G_nom"], dt, delay), fits=_fits(art, axis))
     return csv_text(cols)
 

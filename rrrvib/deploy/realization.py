@@ -33,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 import control as ct
 
-from ..freqresp import freqresp_points, ss_matrices
+from ..analysis.freqresp import freqresp_points
+from ..analysis.lti import ss_matrices
 from ..synth.reduce import balanced_truncation
 
 __all__ = ["balanced_realization", "compensator_stages", "ss_recursion", "cascade_recursion"]
