@@ -25,7 +25,7 @@ from rrrvib.deploy.source import read_synth, stored_compensator
 from rrrvib.deploy.test_vectors import read_vectors_csv, relative_error
 from rrrvib.io.artifact import write_artifact
 from rrrvib.synth.stage import read_input, run_synth
-from rrrvib.synth.testplant import bandpass_ba, representative_uncertainty_weight, tip_plant
+from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
 
 FS = 1000.0
 CONFIG = """seed = 7
@@ -87,7 +87,7 @@ def c_dir(synth_file, tmp_path_factory):
 
 def _design(synth_file):
     """The stored compensator, bandpass and implemented compensator of axis y."""
-    art = read_synth(synth_file, frf=False)
+    art = read_synth(synth_file)
     dt = 1.0 / float(art.get("fs_hz"))
     k = art.get("controller/y/implemented")
     C_d = stored_compensator(art, "y")

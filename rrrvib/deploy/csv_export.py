@@ -11,8 +11,8 @@ Files:
 - ``frf_config_<NN>.csv``: per configuration ``NN`` (from 00), the FRF of every force axis to
   every accelerometer channel (magnitude, phase, coherence) on the measured lines;
 - ``models_<axis>.csv``: per compensated axis, on a logarithmic grid up to Nyquist, the
-  nominal model ``G_nom`` and each configuration's fit (when the identification file the synth
-  file was made from is still at its recorded path), the uncertainty bound ``W_m``, the
+  nominal model ``G_nom`` and each configuration's fit (from the identification the synth
+  file records, as validate reads it), the uncertainty bound ``W_m``, the
   weights ``W_p``, ``W_u``, ``W_t``, the bandpass ``F``, the compensator ``C``, the loop
   ``L = P C F`` on the ZOH-discretised nominal plant and the sensitivity ``S = 1 / (1 + L)``.
 """
@@ -20,15 +20,13 @@ Files:
 from __future__ import annotations
 
 import io
-import warnings
-from pathlib import Path
 
 import numpy as np
 import control as ct
 
 from ..analysis.freqresp import freqresp_points
 from ..analysis.loop import loop_points
-from .source import stored_compensator
+from .source import design_dict, identification, stored_compensator
 from ..validate.experiments import AXIS_INDEX
 
 __all__ = ["N_MODEL_POINTS", "csv_text", "table_names", "csv_tables", "model_responses"]
@@ -60,19 +58,19 @@ def _bode_columns(name: str, unit_db: str, h, *, unwrap: bool) -> dict:
             f"phase {name} [deg]": np.degrees(np.unwrap(phase) if unwrap else phase)}
 
 
-def table_names(art) -> list[str]:
-    """The file names :func:`csv_tables` writes for ``art``."""
-    n_cfg = int(np.shape(art.get("q_config_rad"))[0])
+def table_names(art, ident) -> list[str]:
+    """The file names :func:`csv_tables` writes for ``art`` and its identification ``ident``."""
+    n_cfg = int(np.shape(ident.get("q_config_rad"))[0])
     axes = [str(a) for a in np.atleast_1d(art.get("axes"))]
     return (["configurations.csv"] + [f"frf_config_{i:02d}.csv" for i in range(n_cfg)]
             + [f"models_{a}.csv" for a in axes])
 
 
-def _frf_tables(art) -> dict:
-    f = np.asarray(art.get("frf/freq_hz"), float)
-    H, coh = art.get("frf/H"), art.get("frf/coherence")
-    forces = [str(a) for a in np.atleast_1d(art.get("frf_axes"))]
-    q = np.asarray(art.get("q_config_rad"), float)
+def _frf_tables(ident) -> dict:
+    f = np.asarray(ident.get("frf/freq_hz"), float)
+    H, coh = ident.get("frf/H"), ident.get("frf/coherence")
+    forces = [str(a) for a in np.atleast_1d(ident.get("axes"))]
+    q = np.asarray(ident.get("q_config_rad"), float)
     tables = {"configurations.csv": csv_text(
         {"configuration [index]": np.arange(q.shape[0]), "q1 [rad]": q[:, 0], "q2 [rad]": q[:, 1],
          "q3 [rad]": q[:, 2]}, fmt="%.12g")}
@@ -87,19 +85,8 @@ def _frf_tables(art) -> dict:
     return tables
 
 
-def _fits(art, axis: str) -> list:
-    """Each configuration's fitted model of ``axis`` from the identification file recorded in
-    ``art``'s provenance (empty, with a warning, when that file is not at its recorded path)."""
-    from ..io.artifact import read_artifact
-    from ..io.provenance import recorded_inputs
-
-    rec = recorded_inputs(art.attrs).get("identify", {})
-    src = Path(str(rec.get("path", "")))
-    if not str(src) or not src.is_file():
-        warnings.warn(f"models_{axis}.csv: fits omitted: the identification file {src} is not "
-                      "at its recorded path", RuntimeWarning)
-        return []
-    ident = read_artifact(src, "identify", only=(f"fit/{axis}",))
+def _fits(ident, axis: str) -> list:
+    """Each configuration's fitted model of ``axis`` in the identification ``ident``."""
     return [ct.tf(n, d) for n, d in zip(ident.get(f"fit/{axis}/num"), ident.get(f"fit/{axis}/den"))]
 
 
@@ -140,13 +127,13 @@ def model_responses(G_nom, W_m, weights: dict, F_d, C_d, K_impl, P_d, fits=(),
     return cols
 
 
-def _model_table(art, axis: str) -> str:
+def _model_table(art, ident, axis: str) -> str:
     from ..config import parse_config
     from ..analysis.lti import discretize_plant
     from ..synth.design import filter_ss, synth_config
-    from ..synth.stage import read_design, synth_axes
+    from ..synth.stage import synth_axes
 
-    design = read_design(art)
+    design = design_dict(art)
     dt = 1.0 / design["fs_hz"]
     d = design[axis]
     cfg = parse_config(art.config_text, f"{art.path} (recorded config)")
@@ -156,15 +143,16 @@ def _model_table(art, axis: str) -> str:
                for k in ("W_p", "W_u", "W_t") if k in plant}
     cols = model_responses(d["G_nom"], d["W_m"], weights, filter_ss(d["F_ba"], dt),
                            stored_compensator(art, axis), d["K_impl"],
-                           discretize_plant(d["G_nom"], dt, delay), fits=_fits(art, axis))
+                           discretize_plant(d["G_nom"], dt, delay), fits=_fits(ident, axis))
     return csv_text(cols)
 
 
 def csv_tables(art, names_only: bool = False):
     """File name -> CSV text of every table (or only the names, with ``names_only``)."""
+    ident = identification(art)
     if names_only:
-        return table_names(art)
-    tables = _frf_tables(art)
+        return table_names(art, ident)
+    tables = _frf_tables(ident)
     for axis in [str(a) for a in np.atleast_1d(art.get("axes"))]:
-        tables[f"models_{axis}.csv"] = _model_table(art, axis)
+        tables[f"models_{axis}.csv"] = _model_table(art, ident, axis)
     return tables

@@ -1,23 +1,30 @@
-"""What the exports read of a synth artifact (through the synth and validate stages' readers)."""
+"""What the exports read of a synth artifact (through :mod:`rrrvib.io.synth_file`)."""
 
 from __future__ import annotations
 
 import control as ct
 
 from ..io.artifact import Artifact, read_artifact
+from ..io.synth_file import STAGE, design, read_identification_artifact
 
-__all__ = ["read_synth", "stored_compensator"]
-
-#: the synth artifact's datasets the C export needs (the FRFs stay on disk)
-C_DATASETS = ("controller", "plant", "filter")
+__all__ = ["read_synth", "design_dict", "stored_compensator", "identification"]
 
 
-def read_synth(path, *, frf: bool = True) -> Artifact:
-    """Read a synth artifact (the measured FRFs only with ``frf``); refuse controllers without
-    a passed verification record (as validate does)."""
-    from ..validate.stage import check_input
+def read_synth(path) -> Artifact:
+    """Read a synth artifact; refuse controllers without a passed verification record."""
+    art = read_artifact(path, STAGE)
+    design(art)
+    return art
 
-    return check_input(read_artifact(path, "synth", only=None if frf else C_DATASETS))
+
+def design_dict(art: Artifact) -> dict:
+    """``fs_hz``, ``axes`` and per axis ``K_impl``, ``G_nom``, ``W_m``, ``F_ba``, ``gamma``."""
+    return design(art).validation_design()
+
+
+def identification(art: Artifact) -> Artifact:
+    """The identification the design was made from (measured FRFs, fits), checked by hash."""
+    return read_identification_artifact(art)
 
 
 def stored_compensator(art: Artifact, axis: str) -> ct.StateSpace:

@@ -17,7 +17,7 @@ from ..errors import DataFormatError
 from ..io.artifact import Artifact
 from ..io.atomic import atomic_files
 from ..io.provenance import file_sha256
-from .source import read_synth, stored_compensator
+from .source import design_dict, read_synth, stored_compensator
 
 __all__ = ["compensator_codes", "export_c", "export_csv"]
 
@@ -37,12 +37,11 @@ def compensator_codes(art: Artifact, n_segment: int | None = None) -> tuple[list
         ``K_impl`` [N].
     """
     from ..synth.design import filter_ss
-    from ..synth.stage import read_design
     from .codegen_c import CompensatorCode
     from .realization import cascade_recursion, compensator_stages
     from .test_vectors import N_SEGMENT, expected_output, relative_error, vector_input
 
-    design = read_design(art)
+    design = design_dict(art)
     fs = design["fs_hz"]
     codes, vectors = [], {}
     for axis in design["axes"]:
@@ -76,7 +75,7 @@ def export_c(synth_path, out_dir, *, force: bool = False) -> tuple[list[Path], l
                             header_source, vectors_name)
     from .test_vectors import vectors_csv
 
-    art = read_synth(synth_path, frf=False)
+    art = read_synth(synth_path)
     axes = [str(a) for a in np.atleast_1d(art.get("axes"))]
     names = file_names(axes)
     out_dir = Path(out_dir)
@@ -104,7 +103,7 @@ def export_csv(synth_path, out_dir, *, force: bool = False) -> list[Path]:
     """Write the measured FRFs and the models' frequency responses as CSV into ``out_dir``."""
     from .csv_export import csv_tables
 
-    art = read_synth(synth_path, frf=True)
+    art = read_synth(synth_path)
     names = csv_tables(art, names_only=True)
     with atomic_files(Path(out_dir), names, force=force) as tmp:
         tables = csv_tables(art)
