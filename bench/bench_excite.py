@@ -12,6 +12,7 @@ Prints one JSON object on stdout. The numba compile (or cache load) is timed sep
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import resource
@@ -21,7 +22,8 @@ import time
 import numba
 
 from rrrvib.config import load_config
-from rrrvib.excite.core import excite_options, run_excitation
+from rrrvib.excite.core import run_excitation
+from rrrvib.excite.stage import excite_setup
 
 
 def main(argv=None) -> int:
@@ -30,23 +32,23 @@ def main(argv=None) -> int:
                                                        "default.toml"))
     args = ap.parse_args(argv)
     cfg, _ = load_config(args.config)
-    opt = excite_options(cfg)
-    tiny = dict(cfg, excite=dict(cfg.get("excite", {}), duration_s=0.1, warmup_s=0.0,
-                                 q2_grid_rad=[0.5], q3_grid_rad=[-1.0], axes=["y"]))
+    params, opt = excite_setup(cfg)
+    tiny = dataclasses.replace(opt, duration_s=0.1, warmup_s=0.0, q2_grid_rad=(0.5,),
+                               q3_grid_rad=(-1.0,), axes=("y",))
     t0 = time.perf_counter()
-    run_excitation(tiny)
+    run_excitation(params, tiny, cfg["seed"])
     compile_s = time.perf_counter() - t0
     r0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
-    res = run_excitation(cfg)
+    res = run_excitation(params, opt, cfg["seed"])
     wall_s = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_SELF)
     cpu_s = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     n_cfg, n_ax, n_samples, _ = res["accel_3_m_s2"].shape
-    robot_s = n_cfg * n_ax * (n_samples / res["fs_hz"] + opt["warmup_s"])
+    robot_s = n_cfg * n_ax * (n_samples / res["fs_hz"] + opt.warmup_s)
     out = {
         "configs": n_cfg, "axes": n_ax, "duration_s": n_samples / res["fs_hz"],
-        "warmup_s": opt["warmup_s"], "threads": numba.get_num_threads(),
+        "warmup_s": opt.warmup_s, "threads": numba.get_num_threads(),
         "cpu_count": os.cpu_count(), "compile_or_cache_load_s": round(compile_s, 3),
         "wall_s": round(wall_s, 3), "robot_time_s": robot_s,
         "robot_time_per_wall_time": round(robot_s / wall_s, 1),

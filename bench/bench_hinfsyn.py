@@ -51,11 +51,12 @@ def design_plant(ident_path=IDENT, config=CONFIG):
     """Generalized plant of the design on ``ident_path`` with the ``[synth]`` of ``config``
     (the built-in test plant when there is no identification); source tag."""
     from rrrvib.config import load_config
+    from rrrvib.specs import Specs
     from rrrvib.synth.design import generalized_plant
+    from rrrvib.synth.options import SynthOptions
 
-    from rrrvib.synth.stage import synth_axes
-
-    cfg = synth_axes(load_config(config)[0])[1]
+    cfg = load_config(config)[0]
+    opts, specs = SynthOptions.from_config(cfg), Specs.from_config(cfg)
     if Path(ident_path).exists():
         from rrrvib.io.ident_file import read_ident
         ident = read_ident(ident_path, only=())
@@ -68,7 +69,7 @@ def design_plant(ident_path=IDENT, config=CONFIG):
         G, F_ba = test_plants.tip_plant(), test_plants.bandpass_ba(fs)
         W_m = test_plants.representative_uncertainty_weight()
         src = "test plant"
-    gp, _ = generalized_plant(G, F_ba, W_m, fs, cfg)
+    gp, _ = generalized_plant(G, F_ba, W_m, fs, opts, mode_hint_hz=specs.mode_hz)
     return gp, 1, 1, src
 
 

@@ -317,12 +317,12 @@ def validate(synth_file, config_path, report, output, seed, force):
 def run(config_path, run_dir):
     """Run the stale stages of excite -> identify -> synth -> validate in a run directory."""
     from .config import load_config
-    from .pipeline import run_pipeline
+    from .pipeline import check_config, run_pipeline
 
     from .errors import OutputError
     from .io.atomic import check_output
 
-    load_config(config_path)  # one clear error before anything runs
+    check_config(load_config(config_path)[0])  # one clear error before anything runs
     run_dir = run_dir or str(Path("runs") / Path(config_path).stem)
     try:
         Path(run_dir).mkdir(parents=True, exist_ok=True)

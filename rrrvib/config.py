@@ -2,7 +2,8 @@
 
 The parsed configuration is a plain ``dict`` whose top-level keys are ``seed`` and one table per
 part of the pipeline (``robot``, ``controller``, ``sensor``, ``excite``, ``identify``, ``synth``,
-``validate``). Each part reads its own table and rejects unknown keys.
+``validate``) plus ``specs``, the acceptance limits synth and validate both judge a loop by.
+Each table is read by its options class (:mod:`rrrvib.options`), which rejects unknown keys.
 """
 
 from __future__ import annotations
@@ -13,7 +14,19 @@ from pathlib import Path
 
 from .errors import ConfigError
 
-SECTIONS = ("robot", "controller", "sensor", "excite", "identify", "synth", "validate")
+SECTIONS = ("robot", "controller", "sensor", "excite", "identify", "synth", "specs", "validate")
+
+#: seeds are stored as HDF5 int64 attributes
+SEED_MAX = 2**63 - 1
+
+_SEED_LINE = re.compile(r"""\s*(seed|"seed"|'seed')\s*=""")
+
+
+def check_seed(seed, where: str = "seed"):
+    """``seed`` if it is an integer in [0, 2**63 - 1]; else :class:`ConfigError` naming ``where``."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ConfigError(f"{where} must be an integer in [0, 2**63 - 1], got {seed!r}")
+    return seed
 
 
 def parse_config(text: str, source: str = "<config>") -> dict:
@@ -29,10 +42,7 @@ def parse_config(text: str, source: str = "<config>") -> dict:
         cfg.setdefault(name, {})
         if not isinstance(cfg[name], dict):
             raise ConfigError(f"{source}: [{name}] must be a table")
-    seed = cfg.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"{source}: seed must be a non-negative integer, got {seed!r}")
-    cfg["seed"] = seed
+    cfg["seed"] = check_seed(cfg.get("seed", 0), f"{source}: seed")
     return cfg
 
 
@@ -52,52 +62,21 @@ def with_seed(cfg: dict, text: str, seed: int | None) -> tuple[dict, str]:
     """Override the seed (``--seed``) in both the parsed config and its recorded text."""
     if seed is None:
         return cfg, text
-    if seed < 0:
-        raise ConfigError(f"--seed must be non-negative, got {seed}")
+    check_seed(seed, "--seed")
     cfg = dict(cfg, seed=seed)
     lines, in_table = [], False
     for line in text.splitlines():
         in_table = in_table or line.lstrip().startswith("[")
-        if not in_table and re.match(r"\s*seed\s*=", line):
+        if not in_table and _SEED_LINE.match(line):
             continue
         lines.append(line)
     # The recorded text must reproduce the run: the override goes first, before any table.
-    return cfg, f"seed = {seed}\n" + "\n".join(lines) + "\n"
-
-
-def coerce_like(section: str, key: str, value, default, *, any_length: bool = False):
-    """``value`` of ``[section] key`` checked against the type of its ``default``.
-
-    bool stays bool; an int default takes integers only; a float default takes any real number
-    (returned as float); a str default takes text; a list/tuple default takes a list of
-    numbers of the same length (of any non-empty length with ``any_length``; returned as the
-    default's sequence type, of floats, or of ints for int defaults).
-    Raises :class:`ConfigError` naming the key and what was expected.
-    """
-    where = f"[{section}] {key}"
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number, got {value!r}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be text, got {value!r}")
-        return value
-    if isinstance(default, (list, tuple)):
-        n = len(default)
-        if (not isinstance(value, (list, tuple)) or not value
-                or (len(value) != n and not any_length)
-                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
-            what = "a non-empty list of numbers" if any_length else f"a list of {n} numbers"
-            raise ConfigError(f"{where} must be {what}, got {value!r}")
-        items = [v if all(isinstance(d, int) for d in default) else float(v) for v in value]
-        return type(default)(items)
-    return value
+    new = f"seed = {seed}\n" + "\n".join(lines) + "\n"
+    try:
+        ok = parse_config(new, "--seed")["seed"] == seed
+    except ConfigError:
+        ok = False
+    if not ok:
+        raise ConfigError("--seed: cannot override the seed of this configuration text; "
+                          "write it as a plain top-level 'seed = N' line")
+    return cfg, new

@@ -15,12 +15,13 @@ import sys
 import tomllib
 from pathlib import Path
 
-#: stage -> (output file, input file or None, config sections it depends on)
+#: stage -> (output file, input file or None, config sections it depends on); a stage also
+#: re-runs when its input does (validate's twin and [excite] reach it through synth.h5)
 STAGES = {
     "excite": ("excite.h5", None, ("seed", "robot", "controller", "sensor", "excite")),
     "identify": ("ident.h5", "excite.h5", ("identify",)),
-    "synth": ("synth.h5", "ident.h5", ("synth",)),
-    "validate": ("validate.h5", "synth.h5", ("validate",)),
+    "synth": ("synth.h5", "ident.h5", ("synth", "specs")),
+    "validate": ("validate.h5", "synth.h5", ("validate", "specs")),
 }
 
 
@@ -58,8 +59,27 @@ def stale_stages(run_dir) -> list[str]:
     return stale
 
 
+def check_config(cfg: dict) -> None:
+    """Parse the tables of every stage, so that a bad key fails before the first stage runs.
+
+    Raises :class:`~rrrvib.errors.ConfigError` naming the key.
+    """
+    from .excite.stage import excite_setup
+    from .ident.options import IdentifyOptions
+    from .synth.options import SynthOptions
+    from .validate.options import ValidationSetup
+
+    excite_setup(cfg)
+    IdentifyOptions.from_config(cfg)
+    SynthOptions.from_config(cfg)
+    ValidationSetup.from_config(cfg)   # [validate], [specs], the twin, [excite]
+
+
 def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
-    """Run the stale stages of the pipeline on ``config_path`` in ``run_dir``; return passed."""
+    """Run the stale stages of the pipeline on ``config_path`` in ``run_dir``; return passed.
+
+    Every stage's configuration is checked (:func:`check_config`) before the first one runs.
+    """
     from .config import load_config
     from .errors import RrrvibError
     from .excite.stage import run_excite
@@ -68,8 +88,9 @@ def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
     from .validate.stage import read_input as read_synth, run_validate
 
     run_dir = Path(run_dir)
-    write_stamps(config_path, run_dir)
     cfg, text = load_config(config_path)
+    check_config(cfg)
+    write_stamps(config_path, run_dir)
     todo = stale_stages(run_dir)
     passed = True
     for stage in STAGES:

@@ -9,7 +9,7 @@ from rrrvib.validate.experiments import psd, psd_peak_reduction
 from rrrvib.analysis import (closed_loop_poles, count_unstable_poles, encirclements,
                              freqresp_points, judge_loop, loop_margins, loop_points,
                              margins_row, nyquist_check, parametric_loop)
-from rrrvib.validate.options import validate_options
+from rrrvib.specs import Specs
 
 FS = 1000.0
 DT = 1.0 / FS
@@ -103,7 +103,7 @@ def test_phase_margin_of_a_known_loop():
 
 
 def test_destabilising_compensator_fails_the_table():
-    opts = validate_options({})
+    opts = Specs()
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")
     for c, expect in ((-20.0, True), (600.0, False)):
         K = velocity_feedback(c)
@@ -120,7 +120,7 @@ def test_destabilising_compensator_fails_the_table():
 
 
 def test_unreliable_lines_are_not_judged():
-    opts = validate_options({})
+    opts = Specs()
     P_d = ct.c2d(two_mode_plant(), DT, "zoh")
     K = velocity_feedback(-20.0)
     fm = np.linspace(0, 500, 4097)

@@ -80,7 +80,7 @@ def test_seed_override_recorded_in_text():
 @pytest.mark.parametrize("section, table, message", [
     ("identify", {"fit_nb": "a"}, "[identify] fit_nb must be an integer"),
     ("identify", {"bandpass_band_hz": 5}, "[identify] bandpass_band_hz must be a list of 2"),
-    ("synth", {"s_max_db": "x"}, "[synth] s_max_db must be a number"),
+    ("synth", {"wp_s_max_db": "x"}, "[synth] wp_s_max_db must be a finite number"),
     ("synth", {"delay_samples": 1.5}, "[synth] delay_samples must be an integer"),
     ("synth", {"perturb_gain_scale": 3}, "[synth] perturb_gain_scale must be a non-empty list"),
     ("validate", {"letters_text": "Q"}, "[validate] letters_text: 'Q' not in the stroke font"),
@@ -88,12 +88,11 @@ def test_seed_override_recorded_in_text():
 def test_wrong_typed_config_values_are_one_clear_error(section, table, message):
     from rrrvib.errors import ConfigError
     from rrrvib.ident.options import IdentifyOptions
-    from rrrvib.synth.design import synth_config
-    from rrrvib.validate.options import validate_options
+    from rrrvib.synth.options import SynthOptions
+    from rrrvib.validate.options import ValidateOptions
 
-    parse = {"identify": lambda t: IdentifyOptions.from_config({"identify": t}),
-             "synth": synth_config,
-             "validate": lambda t: validate_options({"validate": t})}[section]
+    parse = {"identify": IdentifyOptions, "synth": SynthOptions,
+             "validate": ValidateOptions}[section].from_table
     with pytest.raises(ConfigError) as exc:
         parse(table)
     assert str(exc.value).startswith(message)

@@ -3,28 +3,30 @@
 import numpy as np
 import pytest
 
-from rrrvib.excite.core import design_configurations, excite_options, run_excitation
-from rrrvib.robot.params import TwinConfigError
+from rrrvib.errors import ConfigError
+from rrrvib.excite.core import design_configurations, run_excitation
+from rrrvib.excite.options import ExciteOptions
+from rrrvib.robot.params import TwinParams
 
 
-def small_cfg(seed=9, **excite):
+def small_run(seed=9, progress=None, **excite):
     ex = {"duration_s": 0.5, "warmup_s": 0.1, "q2_grid_rad": [0.3, 1.0], "q3_grid_rad": [-1.2]}
     ex.update(excite)
-    return {"seed": seed, "excite": ex}
+    return run_excitation(TwinParams(), ExciteOptions.from_table(ex), seed, progress=progress)
 
 
 @pytest.fixture(scope="module")
 def dataset():
-    return run_excitation(small_cfg())
+    return small_run()
 
 
 def test_default_design_is_a_16_point_grid():
-    q = design_configurations({"seed": 0})
+    q = design_configurations(ExciteOptions())
     assert q.shape == (16, 3)
     assert sorted(set(q[:, 1])) == [0.2, 0.55, 0.9, 1.25]
     assert sorted(set(q[:, 2])) == [-2.0, -1.5, -1.0, -0.5]
-    opt = excite_options({})
-    assert opt["axes"] == ["y", "z"] and opt["duration_s"] >= 60
+    opt = ExciteOptions.from_config({})
+    assert opt.axes == ("y", "z") and opt.duration_s >= 60
 
 
 def test_dataset_contract(dataset):
@@ -52,17 +54,17 @@ def test_dataset_contract(dataset):
 
 
 def test_same_seed_same_dataset_other_seed_differs(dataset):
-    again = run_excitation(small_cfg(runs_per_batch=3))
+    again = small_run(runs_per_batch=3)
     for key in ("force_3_n", "accel_3_m_s2", "encoder_rad", "qdd_hat_rad_s2"):
         assert np.array_equal(dataset[key], again[key])
-    other = run_excitation(small_cfg(seed=10))
+    other = small_run(seed=10)
     assert not np.array_equal(dataset["force_3_n"], other["force_3_n"])
 
 
 def test_progress_and_options():
     calls = []
-    d = run_excitation(small_cfg(axes=["x"], q2_grid_rad=[0.5], record_observer=False),
-                       progress=lambda done, total: calls.append((done, total)))
+    d = small_run(axes=["x"], q2_grid_rad=[0.5], record_observer=False,
+                  progress=lambda done, total: calls.append((done, total)))
     assert calls[0] == (0, 1) and calls[-1] == (1, 1)
     assert "qd_hat_rad_s" not in d and d["force_3_n"].shape == (1, 1, 500, 3)
     assert d["force_3_n"][0, 0, :, 0].any() and not d["force_3_n"][0, 0, :, 1:].any()
@@ -73,23 +75,23 @@ def test_progress_and_options():
     ({"axes": ["w"]}, "axes"),
     ({"duration_s": 0}, "duration_s"),
     ({"band_hz": [100, 10]}, "band_hz"),
-    ({"force_rms_n": 0.0}, "force_rms_n must be > 0"),
+    ({"force_rms_n": 0.0}, "force_rms_n must be a finite number in"),
     ({"force_rms_n": {"y": 2.0}}, "no level for axis z"),
-    ({"force_rms_n": {"y": 2.0, "z": -1.0}}, r"force_rms_n\.z must be > 0"),
+    ({"force_rms_n": {"y": 2.0, "z": -1.0}}, r"force_rms_n\.z must be a finite number in"),
     ({"force_rms_n": {"y": 2.0, "z": 1.0, "w": 1.0}}, "unknown axis w"),
-    ({"force_rms_n": True}, "force_rms_n must be > 0"),
-    ({"force_rms_n": float("inf")}, "force_rms_n must be > 0"),
-    ({"force_rms_n": "2"}, "force_rms_n must be > 0"),
+    ({"force_rms_n": True}, "force_rms_n must be a finite number in"),
+    ({"force_rms_n": float("inf")}, "force_rms_n must be a finite number in"),
+    ({"force_rms_n": "2"}, "force_rms_n must be a finite number in"),
 ])
 def test_bad_excite_options(excite, match):
-    with pytest.raises(TwinConfigError, match=match):
-        run_excitation({"seed": 0, "excite": excite})
+    with pytest.raises(ConfigError, match=match):
+        ExciteOptions.from_table(excite)
 
 
 def test_force_level_per_axis_scales_only_that_axis(dataset):
     """A per-axis table scales each axis's record; the other axis's records are bitwise the same
     as with the scalar level (same seeds)."""
-    d = run_excitation(small_cfg(force_rms_n={"y": 2.0, "z": 8.0}))
+    d = small_run(force_rms_n={"y": 2.0, "z": 8.0})
     np.testing.assert_array_equal(d["force_3_n"][:, 0], dataset["force_3_n"][:, 0])
     np.testing.assert_array_equal(d["accel_3_m_s2"][:, 0], dataset["accel_3_m_s2"][:, 0])
     np.testing.assert_allclose(d["force_3_n"][:, 1], 4.0 * dataset["force_3_n"][:, 1], rtol=1e-12)

@@ -10,6 +10,7 @@ import scipy.signal as sps
 
 from rrrvib.synth.design import design_compensator
 from rrrvib.synth.export import export_mat, export_sos_json, sos_filter, ss_to_zpk
+from rrrvib.synth.options import SynthOptions
 from rrrvib.synth.plots import plot_open_loop, plot_sensitivity
 from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
 
@@ -19,7 +20,7 @@ FS = 1000.0
 @pytest.fixture(scope="module")
 def design():
     return design_compensator(tip_plant(), bandpass_ba(FS), representative_uncertainty_weight(),
-                              FS, {"reduce_order": 14}, solver="riccati")
+                              FS, SynthOptions(reduce_order=14), solver="riccati")
 
 
 def test_mat_round_trip(design, tmp_path):

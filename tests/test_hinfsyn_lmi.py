@@ -202,7 +202,7 @@ def test_mission_plant_lmi_controller_within_one_percent_of_riccati_controller()
 
     fs = 1000.0
     gp, _ = generalized_plant(tp.tip_plant(), tp.bandpass_ba(fs),
-                              tp.representative_uncertainty_weight(), fs, {})
+                              tp.representative_uncertainty_weight(), fs)
     assert gp.isdtime(strict=True) and gp.nstates > 20
     K_l, _, _, info = hinfsyn_lmi(gp, 1, 1)
     K_r, _, _, _ = hinfsyn(gp, 1, 1, solver="riccati", backoff=0.02)

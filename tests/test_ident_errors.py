@@ -6,6 +6,7 @@ import pytest
 import scipy.signal as ss
 
 from rrrvib.ident.identify import IdentificationError, identify
+from rrrvib.ident.options import IdentifyOptions
 
 FS, N = 1000.0, 8000
 
@@ -29,11 +30,11 @@ def _data(kinds, seed=0):
 
 def test_a_record_check_wins_over_an_earlier_configurations_fit():
     with pytest.raises(IdentificationError, match="configuration 2 axis y: no excitation"):
-        identify(_data(["noise", "zero"]), {})
+        identify(_data(["noise", "zero"]), IdentifyOptions())
 
 
 def test_the_first_failing_fit_in_configuration_order():
     with pytest.raises(IdentificationError, match="configuration 1 axis y: coherence too low"):
-        identify(_data(["noise", "noise"]), {})
+        identify(_data(["noise", "noise"]), IdentifyOptions())
     with pytest.raises(IdentificationError, match="configuration 2 axis y: coherence too low"):
-        identify(_data(["plant", "noise"]), {})
+        identify(_data(["plant", "noise"]), IdentifyOptions())

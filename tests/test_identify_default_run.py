@@ -7,7 +7,9 @@ import pytest
 
 from rrrvib.config import load_config
 from rrrvib.excite.core import run_excitation
+from rrrvib.excite.options import ExciteOptions
 from rrrvib.ident.identify import identify
+from rrrvib.ident.options import IdentifyOptions
 from rrrvib.robot.params import TwinParams
 from rrrvib.sim.linearize import linearize
 
@@ -16,9 +18,9 @@ from rrrvib.sim.linearize import linearize
 def fit_and_truth():
     cfg, _ = load_config("configs/default.toml")
     cfg["excite"]["record_observer"] = False  # identify reads force and accelerometer only
-    data = run_excitation(cfg)
-    res = identify(data, cfg)
     params = TwinParams.from_config(cfg)
+    data = run_excitation(params, ExciteOptions.from_config(cfg), cfg["seed"])
+    res = identify(data, IdentifyOptions.from_config(cfg))
     lts = [linearize(params, q) for q in data["q_config_rad"]]
     return res, lts
 

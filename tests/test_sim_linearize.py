@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from rrrvib.excite.core import design_configurations
+from rrrvib.excite.options import ExciteOptions
 from rrrvib.robot.params import TwinParams
 from rrrvib.sim.linearize import linearize
 from rrrvib.sim.simulate import simulate
@@ -17,7 +18,7 @@ P_FINE = P.replace(controller={"counts_per_rev": 2**40})
 
 @pytest.fixture(scope="module")
 def sixteen():
-    q = design_configurations({"seed": 0})
+    q = design_configurations(ExciteOptions())
     return q, [linearize(P, qi) for qi in q]
 
 

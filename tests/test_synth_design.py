@@ -5,7 +5,8 @@ import control as ct
 import pytest
 
 from rrrvib.analysis import discretize_plant, mode_of
-from rrrvib.synth.design import SYNTH_DEFAULTS, design_compensator, perturb_mode, synth_config
+from rrrvib.synth.design import design_compensator, perturb_mode
+from rrrvib.synth.options import SynthOptions
 from rrrvib.synth.genplant import mixed_sensitivity_plant
 from rrrvib.synth.reduce import balanced_truncation, hankel_singular_values
 from plants import bandpass_ba, perturbed_plants, representative_uncertainty_weight, tip_plant
@@ -18,7 +19,7 @@ FS = 1000.0
 @pytest.fixture(scope="module")
 def design():
     return design_compensator(tip_plant(), bandpass_ba(FS), representative_uncertainty_weight(),
-                              FS, {}, solver="riccati")
+                              FS, solver="riccati")
 
 
 def test_default_weights_meet_paper_specs_in_discrete_time(design):
@@ -124,12 +125,16 @@ def test_perturb_mode_moves_only_the_mode():
 
 
 def test_config_rejects_unknown_keys_and_fills_defaults():
-    cfg = synth_config({"s_peak_db": -18.0})
-    assert cfg["s_peak_db"] == -18.0 and cfg["wu_low_hz"] == SYNTH_DEFAULTS["wu_low_hz"]
-    with pytest.raises(ConfigError):
-        synth_config({"s_peek_db": -18.0})
-    with pytest.raises(ConfigError):
-        synth_config({"solver": "magic"})
+    opts = SynthOptions.from_table({"wp_s_peak_db": -18.0})
+    assert opts.wp_s_peak_db == -18.0 and opts.wu_low_hz == SynthOptions().wu_low_hz == 20.0
+    with pytest.raises(ConfigError, match=r"\[synth\] wp_s_peek_db: unknown key \(did you "
+                                          r"mean wp_s_peak_db\?\)"):
+        SynthOptions.from_table({"wp_s_peek_db": -18.0})
+    with pytest.raises(ConfigError, match=r"\[synth\] s_peak_db: unknown key; it is now "
+                                          r"\[synth\] wp_s_peak_db"):
+        SynthOptions.from_table({"s_peak_db": -18.0})
+    with pytest.raises(ConfigError, match="solver must be one of 'lmi', 'riccati'"):
+        SynthOptions.from_table({"solver": "magic"})
 
 
 def _peaked_uncertainty_weight():
@@ -183,27 +188,18 @@ def test_robustness_weight_bounds_the_identified_weight_with_fewer_states():
     with pytest.raises(ValueError, match="stable"):
         robustness_weight(ct.tf([1.0, 1.0], [1.0, 0.0, w0 ** 2]), 1.0, 1)
     with pytest.raises(ConfigError, match="wt_order"):
-        synth_config({"wt_order": -2})
+        SynthOptions.from_table({"wt_order": -2})
     with pytest.raises(ConfigError, match="wt_order"):
-        synth_config({"wt_order": True})
+        SynthOptions.from_table({"wt_order": True})
 
 
 def test_design_plant_order_drops_with_the_low_order_weight():
     from rrrvib.synth.design import generalized_plant
     W_m = _peaked_uncertainty_weight()
     n_m = ct.ss(W_m).nstates
-    gp_full, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, {"wt_order": 0})
-    gp_low, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, {"wt_order": 1})
+    gp_full, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, SynthOptions(wt_order=0))
+    gp_low, _ = generalized_plant(tip_plant(), bandpass_ba(FS), W_m, FS, SynthOptions(wt_order=1))
     assert n_m == 5 and gp_full.nstates - gp_low.nstates == n_m - 1
-
-
-def test_default_config_file_matches_defaults():
-    import tomllib
-    from pathlib import Path
-    text = (Path(__file__).resolve().parents[1] / "configs" / "default.toml").read_text()
-    table = dict(tomllib.loads(text)["synth"])
-    table.pop("axes", None)
-    assert synth_config(table) == synth_config({})
 
 
 def test_balanced_truncation_matches_slycot_and_keeps_specs(design):
@@ -229,7 +225,7 @@ def test_balanced_truncation_matches_slycot_and_keeps_specs(design):
 
 def test_reduced_design_verified():
     r = design_compensator(tip_plant(), bandpass_ba(FS), representative_uncertainty_weight(),
-                           FS, {"reduce_order": 12}, solver="riccati")
+                           FS, SynthOptions(reduce_order=12), solver="riccati")
     assert r.order == 12 and r.info["full_order"] > 12
     assert r.verification["loop_stable"]
     assert abs(r.margins.pm_deg) >= 30.0 and r.margins.s_at_db <= -14.0
@@ -239,14 +235,14 @@ def test_reduced_design_verified():
 def test_weight_center_is_the_middle_of_the_set_first_modes():
     import control as ct
 
-    from rrrvib.synth.design import synth_config, weight_center_hz
+    from rrrvib.synth.design import weight_center_hz
 
     def mode(f_hz, zeta=0.02):
         w = 2 * np.pi * f_hz
         return ct.tf([w ** 2], [1, 2 * zeta * w, w ** 2])
 
     G_set = [mode(27.6), mode(28.4), mode(28.0) * mode(180.0)]
-    assert weight_center_hz(synth_config({}), 28.3, G_set) == 28.3
-    assert abs(weight_center_hz(synth_config({"wp_center": "set"}), 28.3, G_set) - 28.0) < 1e-9
+    assert weight_center_hz(SynthOptions(), 28.3, G_set) == 28.3
+    assert abs(weight_center_hz(SynthOptions(wp_center="set"), 28.3, G_set) - 28.0) < 1e-9
     with pytest.raises(ValueError, match="wp_center"):
-        synth_config({"wp_center": "mean"})
+        SynthOptions.from_table({"wp_center": "mean"})

@@ -6,7 +6,8 @@ import pytest
 from rrrvib.robot.kinematics import forward_kinematics, jacobian
 from rrrvib.robot.params import TwinParams
 from rrrvib.validate.font import GLYPHS, text_strokes
-from rrrvib.validate.options import DEFAULTS, validate_options
+from rrrvib.specs import Specs
+from rrrvib.validate.options import ValidateOptions
 from rrrvib.validate.references import (joint_reference, letters_path, point_to_point,
                                         reference_tip_accel_3, time_law)
 
@@ -102,18 +103,20 @@ def test_reference_tip_acceleration_by_finite_differences(params):
 
 
 def test_options_defaults_and_unknown_keys():
-    o = validate_options({})
-    assert o.pm_min_deg == 30.0 and o.s_at_mode_max_db == -14.0 and o.s_max_db == 7.0
-    assert o.mode_hz == DEFAULTS["mode_hz"] == 28.0
-    with pytest.raises(ValueError, match="unknown key"):
-        validate_options({"validate": {"pm_min": 30}})
-    with pytest.raises(ValueError, match="must be a number"):
-        validate_options({"validate": {"pm_min_deg": "30"}})
+    o, s = ValidateOptions.from_config({}), Specs.from_config({})
+    assert s.pm_min_deg == 30.0 and s.s_at_mode_max_db == -14.0 and s.s_max_db == 7.0
+    assert s.mode_hz == 28.0
+    with pytest.raises(ValueError, match=r"\[specs\] pm_min: unknown key \(did you mean pm_min_deg\?\)"):
+        Specs.from_table({"pm_min": 30})
+    with pytest.raises(ValueError, match=r"\[validate\] pm_min_deg: unknown key; it is now \[specs\] pm_min_deg"):
+        ValidateOptions.from_table({"pm_min_deg": 30})
+    with pytest.raises(ValueError, match="must be a finite number"):
+        Specs.from_table({"pm_min_deg": "30"})
     with pytest.raises(ValueError, match="task_profile"):
-        validate_options({"validate": {"task_profile": "bang"}})
+        ValidateOptions.from_table({"task_profile": "bang"})
     assert o.compensator_input == "deviation"
     with pytest.raises(ValueError, match="compensator_input"):
-        validate_options({"validate": {"compensator_input": "error"}})
+        ValidateOptions.from_table({"compensator_input": "error"})
 
 
 def test_expected_accelerometer_output_matches_the_simulated_sensor_below_the_modes():

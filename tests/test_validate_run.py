@@ -9,6 +9,7 @@ from scipy import signal
 
 from rrrvib.validate import format_table, run_validation, write_report
 from rrrvib.analysis import freqresp_points
+from rrrvib.validate.options import ValidateOptions, ValidationSetup
 
 FS = 1000.0
 DT = 1.0 / FS
@@ -46,7 +47,8 @@ def _frf():
 @pytest.fixture(scope="module")
 def destabilising():
     calls = []
-    res = run_validation(_design(600.0), _frf(), {"seed": 3, "validate": dict(TINY)},
+    res = run_validation(_design(600.0), _frf(),
+                         ValidationSetup.from_config({"seed": 3, "validate": dict(TINY)}),
                          progress=lambda d, t: calls.append((d, t)))
     return res, calls
 
@@ -84,12 +86,12 @@ def test_summary_is_json_and_complete(destabilising):
 
 def test_a_stabilising_loop_passes_its_stability_rows():
     from rrrvib.analysis import judge_loop, loop_points
-    from rrrvib.validate.options import validate_options
+    from rrrvib.specs import Specs
 
     fr = _frf()
     K = _design(-20.0)["y"]["K_impl"]
     L = loop_points(fr["H"][0, 0, 1], fr["freq_hz"], K)
-    row = judge_loop("m", fr["freq_hz"], L, validate_options({}),
+    row = judge_loop("m", fr["freq_hz"], L, Specs(),
                      reliable=np.ones(fr["freq_hz"].size, bool))
     assert row["stable"] is True
 
@@ -113,12 +115,12 @@ def test_report_writes_its_files(destabilising, tmp_path):
 
 def test_requirements_decide_the_verdict_and_unknown_ones_are_refused():
     from rrrvib.errors import ConfigError
-    from rrrvib.validate.options import validate_options
     from rrrvib.validate.report import verdict_line
 
-    assert "letters_error_ratio" not in validate_options({}).requirements
-    with pytest.raises(ConfigError, match="unknown check"):
-        validate_options({"validate": {"requirements": ["frequency_cases", "letters"]}})
+    assert "letters_error_ratio" not in ValidateOptions().requirements
+    with pytest.raises(ConfigError, match=r"\[validate\] requirements must be a list of "
+                                          r"distinct entries of 'frequency_cases'"):
+        ValidateOptions.from_table({"requirements": ["frequency_cases", "letters"]})
     summary = {"passed": True, "failed_requirements": [], "missed_targets": ["letters_error_ratio"]}
     assert verdict_line(summary) == ("PASSED; targets not met (not required): "
                                      "letters_error_ratio")

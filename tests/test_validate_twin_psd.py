@@ -12,7 +12,7 @@ from rrrvib.synth.design import design_compensator
 from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
 from rrrvib.validate.experiments import compensator_abcd, expected_accel_3, psd, run_task
 from rrrvib.analysis import freqresp_points
-from rrrvib.validate.options import validate_options
+from rrrvib.validate.options import ValidateOptions
 
 FS = 1000.0
 
@@ -21,10 +21,10 @@ FS = 1000.0
 def task_and_loop():
     params = TwinParams()
     d = design_compensator(tip_plant(), bandpass_ba(FS), representative_uncertainty_weight(), FS,
-                           {}, solver="riccati")
+                           solver="riccati")
     tasks = {}
     for kind in ("accel", "deviation"):
-        opts = validate_options({"validate": {"compensator_input": kind}})
+        opts = ValidateOptions(compensator_input=kind)
         tasks[kind] = run_task(params, opts, compensator_abcd({"y": d.K_impl}), seed=3,
                                mode_hz=28.0)
     lt = linearize(params, np.asarray(opts.task_q_end_rad))

@@ -55,11 +55,12 @@ def make_dataset(config=CONFIG, out=DATASET) -> Path:
     """Simulate the excitation on ``config`` and store force and acceleration as float32."""
     from rrrvib.config import load_config
     from rrrvib.excite.core import run_excitation
+    from rrrvib.excite.stage import excite_setup
     from rrrvib.io.artifact import write_artifact
     from rrrvib.io.excite_file import excite_tree
 
     cfg, text = load_config(config)
-    res = run_excitation(cfg)
+    res = run_excitation(*excite_setup(cfg), cfg["seed"])
     tree = excite_tree(res, "twin")
     ex = tree["excite"]
     for key in ("encoder_rad", "qd_hat_rad_s", "qdd_hat_rad_s2"):
@@ -93,6 +94,7 @@ def compute(dataset=DATASET, config=CONFIG) -> dict:
     from rrrvib.io.synth_file import design as synth_design, read_identification
     from rrrvib.synth.stage import read_input, run_synth
     from rrrvib.validate.core import run_validation
+    from rrrvib.validate.options import ValidationSetup
 
     cfg, text = load_config(config)
     art = read_excite(dataset)
@@ -104,7 +106,8 @@ def compute(dataset=DATASET, config=CONFIG) -> dict:
         synth_art = read_artifact(synth_path, "synth")
         design = synth_design(synth_art)
         frf = read_identification(synth_art).frf_arrays()
-        val = run_validation(design.validation_design(), frf, cfg, time_domain=False)
+        val = run_validation(design.validation_design(), frf, ValidationSetup.from_config(cfg),
+                             time_domain=False)
         out = {"dataset": Path(dataset).name, "identify": {}, "synth": {}, "validate": {}}
         for axis in ident.axes:
             m = ident.models[axis]

@@ -8,36 +8,33 @@ from ..io.atomic import check_output
 from ..io.excite_file import STAGE, excite_tree
 
 
-def check_excite_config(cfg: dict) -> None:
-    """Refuse an ``[excite]`` / twin configuration before any simulation runs.
+def excite_setup(cfg: dict):
+    """``(TwinParams, ExciteOptions)`` of a parsed configuration, refused before any simulation.
 
-    Raises :class:`ConfigError` for invalid values (also ones of the wrong type, e.g. a string
-    where an angle is expected) and for records shorter than the importer's minimum.
+    Raises :class:`ConfigError` for invalid values (naming the key) and for records shorter
+    than the importer's minimum.
     """
     from ..robot.params import TwinParams
-    from .core import excite_options
     from .importer import MIN_SAMPLES
+    from .options import ExciteOptions
 
-    try:
-        opt = excite_options(cfg)
-        fs = float(TwinParams.from_config(cfg).controller.fs_hz)
-    except ConfigError:
-        raise
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(f"[excite]: invalid value: {str(exc).splitlines()[0]}") from None
-    n = int(round(opt["duration_s"] * fs))
+    params = TwinParams.from_config(cfg)
+    opts = ExciteOptions.from_config(cfg)
+    fs = params.controller.fs_hz
+    n = int(round(opts.duration_s * fs))
     if n < MIN_SAMPLES:
-        raise ConfigError(f"[excite] duration_s = {opt['duration_s']:g} s gives records of {n} "
+        raise ConfigError(f"[excite] duration_s = {opts.duration_s:g} s gives records of {n} "
                           f"samples at {fs:g} Hz, too short (need >= {MIN_SAMPLES})")
+    return params, opts
 
 
 def run_excite(cfg: dict, config_text: str, output, *, force: bool = False, progress=None):
     """Run every excitation experiment of ``cfg`` on the twin and write ``output``."""
-    check_excite_config(cfg)
+    params, opts = excite_setup(cfg)
     check_output(output, force)  # fail before minutes of simulation, not after
     from .core import run_excitation
 
-    result = run_excitation(cfg, progress=progress)
+    result = run_excitation(params, opts, cfg["seed"], progress=progress)
     return write_artifact(output, STAGE, excite_tree(result, "twin"), config_text=config_text,
                           seed=cfg["seed"], force=force)
 

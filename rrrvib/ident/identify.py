@@ -66,7 +66,7 @@ def _check_record(u, name: str, fs_hz: float, opts: IdentifyOptions) -> None:
         raise IdentificationError(f"{name}: record of {n / fs_hz:.3g} s is too short")
 
 
-def identify(data: dict, cfg: dict, *, progress=None) -> dict:
+def identify(data: dict, opts: IdentifyOptions, *, progress=None) -> dict:
     """Identify every configuration and axis of an excitation dataset.
 
     Parameters
@@ -74,8 +74,8 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
     data : dict
         ``fs_hz``, ``axes``, ``q_config_rad`` (n_cfg, 3), ``force_3_n`` and ``accel_3_m_s2``
         (n_cfg, n_axes, n_samples, 3), as in the ``/excite`` group of an excitation dataset.
-    cfg : dict
-        The parsed configuration (its ``[identify]`` table).
+    opts : IdentifyOptions
+        The ``[identify]`` table.
 
     Returns
     -------
@@ -86,11 +86,13 @@ def identify(data: dict, cfg: dict, *, progress=None) -> dict:
         ``fit_error_db`` (n_cfg,), ``G_nom``, ``nominal_index``, ``W_m``, ``rel_err`` (n_cfg, nf),
         ``reliable`` (n_cfg, nf) bool.
     """
-    opts = IdentifyOptions.from_config(cfg)
     fs = float(data["fs_hz"])
     axes = [str(a) for a in data["axes"]]
     force, accel = data["force_3_n"], data["accel_3_m_s2"]
     n_cfg, n_ax = force.shape[:2]
+    if n_cfg == 0 or n_ax == 0:
+        raise IdentificationError(f"the excitation dataset holds {n_cfg} configurations and "
+                                  f"{n_ax} excited axes: nothing to identify (need >= 1 of each)")
     if opts.f_max_hz >= fs / 2:
         raise IdentificationError(f"[identify] f_max_hz = {opts.f_max_hz} must be below Nyquist ({fs / 2} Hz)")
     H = coh = var = freq = band = None

@@ -13,6 +13,7 @@ from ..io.excite_file import excitation_arrays
 from ..io.ident_file import ident_tree
 from ..io.inputs import read_stage_input
 from .identify import identify
+from .options import IdentifyOptions
 
 STAGE = "identify"
 
@@ -25,12 +26,13 @@ def read_input(path) -> Artifact:
 def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
                  plots: bool = True) -> Path:
     """Identify the excitation dataset ``art`` and write the identify artifact ``output``."""
+    opts = IdentifyOptions.from_config(cfg)
     check_output(output, force)
     fig_dir = Path(output).parent / "figures"
     if plots:  # a figures path that cannot be a directory fails now, not after the write
         prepare_dir(fig_dir, "figures")
     data = excitation_arrays(art)
-    res = identify(data, cfg)
+    res = identify(data, opts)
     if plots:  # drawn in memory meanwhile (the HDF5 write releases the interpreter)
         from .plots import render_identify_figures, save_figures
 

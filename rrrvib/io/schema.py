@@ -48,11 +48,16 @@ def _get(tree, key):
     return node if isinstance(node, Unloaded) else np.asarray(node)
 
 
+def _check_fs(tree: dict, key: str, source: str) -> None:
+    fs = float(np.asarray(_get(tree, key)))
+    if not (np.isfinite(fs) and fs > 0):
+        raise DataFormatError(f"{source}: dataset '{key}' must be a positive sample rate [Hz], "
+                              f"got {fs}")
+
+
 def _check_excite(tree: dict, source: str) -> None:
+    _check_fs(tree, "excite/fs_hz", source)
     ex = tree["excite"]
-    fs = float(np.asarray(ex["fs_hz"]))
-    if not fs > 0:
-        raise DataFormatError(f"{source}: dataset 'excite/fs_hz' must be positive, got {fs}")
     axes = np.atleast_1d(ex["axes"])
     q = np.asarray(ex["q_config_rad"])
     if q.ndim != 2 or q.shape[1] != 3:
@@ -106,6 +111,7 @@ def _axes(tree: dict) -> list[str]:
 
 
 def _check_identify(tree: dict, source: str) -> None:
+    _check_fs(tree, "fs_hz", source)
     _check_frf(tree, source)
     n_cfg = _get(tree, "q_config_rad").shape[0]
     for axis in _axes(tree):
@@ -117,6 +123,7 @@ def _check_identify(tree: dict, source: str) -> None:
 
 
 def _check_synth(tree: dict, source: str) -> None:
+    _check_fs(tree, "fs_hz", source)
     for axis in _axes(tree):
         for part in ("nominal", "uncertainty"):
             _check_tf(tree, f"plant/{axis}/{part}", source)

@@ -1,8 +1,9 @@
 """Parameters of the digital twin: the robot, its motion controller and its accelerometer.
 
 ``TwinParams.from_config(cfg)`` reads the ``[robot]``, ``[controller]`` and ``[sensor]`` tables of
-the parsed configuration; a missing key takes the default documented on the field (and in
-``docs/twin.md``), an unknown key raises :class:`TwinConfigError` (a ``ValueError``) naming it.
+the parsed configuration; a missing key takes the default of its field (documented in
+``docs/twin.md``), an unknown key or an invalid value raises :class:`TwinConfigError` (a
+``ValueError``) naming it.
 
 The compiled simulator does not take these objects: :meth:`TwinParams.pack` flattens them into
 float arrays whose layout is given by the ``P_*`` indices below.
@@ -14,10 +15,12 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..options import Options, option
 from . import beam
 
 
@@ -48,8 +51,12 @@ N_PARAMS = 47
 
 
 
+#: joint angles of configurations and references are bounded to one turn either way [rad]
+ANGLE_MAX_RAD = 2 * math.pi
+
+
 @dataclass(frozen=True)
-class RobotParams:
+class RobotParams(Options):
     """Geometry, inertia, friction and the flexible tube of the RRR robot (``[robot]``).
 
     Joint 1 is vertical, joints 2 and 3 horizontal and parallel (standard DH: a = (0, l2, l3),
@@ -57,26 +64,33 @@ class RobotParams:
     origin of frame 3 is the end of the undeformed tube.
     """
 
-    d1_m: float = 0.5
-    l2_m: float = 0.5
-    l3_m: float = 0.63
-    gravity_m_s2: float = 9.81
-    joint1_inertia_kg_m2: float = 0.8
-    link2_mass_kg: float = 6.5
-    link2_com_m: float = 0.25
-    link2_inertia_kg_m2: tuple = (0.02, 0.15, 0.15)
-    link3_hub_mass_kg: float = 2.5
-    link3_hub_inertia_kg_m2: tuple = (0.01, 0.3, 0.3)
-    tube_mass_per_length_kg_m: float = 0.31
-    tube_ei_y_nm2: float = 181.86
-    tube_ei_z_nm2: float = 181.86
-    tip_mass_kg: float = 0.0332
-    modal_damping: tuple = (0.006, 0.006)
-    friction_viscous_nm_s_rad: tuple = (0.5, 0.3, 0.02)
-    friction_coulomb_nm: tuple = (0.8, 0.5, 0.05)
-    friction_smoothing_rad_s: float = 0.05
-    torque_limit_nm: tuple = (120.0, 60.0, 15.0)
-    model_mismatch: float = 0.02
+    TABLE: ClassVar[str] = "robot"
+
+    d1_m: float = option(0.5, lo=0.0, hi=100.0)
+    l2_m: float = option(0.5, lo=1e-3, hi=100.0)
+    l3_m: float = option(0.63, lo=1e-3, hi=100.0)
+    gravity_m_s2: float = option(9.81, lo=0.0, hi=100.0)
+    joint1_inertia_kg_m2: float = option(0.8, lo=0.0, lo_open=True, hi=1e4)
+    link2_mass_kg: float = option(6.5, lo=0.0, lo_open=True, hi=1e4)
+    link2_com_m: float = option(0.25, lo=-100.0, hi=100.0)
+    link2_inertia_kg_m2: tuple = option((0.02, 0.15, 0.15), lo=0.0, hi=1e4)
+    link3_hub_mass_kg: float = option(2.5, lo=0.0, hi=1e4)
+    link3_hub_inertia_kg_m2: tuple = option((0.01, 0.3, 0.3), lo=0.0, hi=1e4)
+    tube_mass_per_length_kg_m: float = option(0.31, lo=0.0, lo_open=True, hi=1e3)
+    tube_ei_y_nm2: float = option(181.86, lo=0.0, lo_open=True, hi=1e9)
+    tube_ei_z_nm2: float = option(181.86, lo=0.0, lo_open=True, hi=1e9)
+    tip_mass_kg: float = option(0.0332, lo=0.0, hi=1e3)
+    modal_damping: tuple = option((0.006, 0.006), lo=0.0, hi=1.0)
+    friction_viscous_nm_s_rad: tuple = option((0.5, 0.3, 0.02), lo=0.0, hi=1e4)
+    friction_coulomb_nm: tuple = option((0.8, 0.5, 0.05), lo=0.0, hi=1e4)
+    friction_smoothing_rad_s: float = option(0.05, lo=0.0, hi=1e3)
+    torque_limit_nm: tuple = option((120.0, 60.0, 15.0), lo=0.0, lo_open=True, hi=1e6)
+    model_mismatch: float = option(0.02, lo=-0.5, hi=0.5, lo_open=True, hi_open=True)
+
+    def check(self) -> None:
+        if min(self.friction_coulomb_nm) > 0 and self.friction_smoothing_rad_s <= 0:
+            raise TwinConfigError("[robot] friction_smoothing_rad_s must be > 0 with Coulomb "
+                                  "friction")
 
     def beam(self, axis: str = "y") -> dict:
         """Modal integrals of the tube for bending along ``axis`` (``"y"`` or ``"z"``)."""
@@ -86,19 +100,28 @@ class RobotParams:
 
 
 @dataclass(frozen=True)
-class ControllerParams:
-    """Computed-torque motion controller, eq. (5)-(6), encoders and velocity observer.
+class ControllerParams(Options):
+    """Computed-torque motion controller, eq. (5)-(6), encoders and velocity observer
+    (``[controller]``).
 
     ``Kp = wn^2``, ``Kd = 2 zeta wn * kd_scale`` with ``wn = 2 pi bandwidth_hz`` per joint.
     """
 
-    fs_hz: float = 1000.0
-    substeps: int = 4
-    bandwidth_hz: tuple = (5.0, 5.0, 5.0)
-    damping_ratio: tuple = (0.6, 0.6, 0.6)
-    kd_scale: tuple = (1.0, 1.0, 1.0)
-    counts_per_rev: int = 1048576
-    observer_bandwidth_hz: float = 100.0
+    TABLE: ClassVar[str] = "controller"
+
+    fs_hz: float = option(1000.0, lo=1.0, hi=1e5)
+    substeps: int = option(4, lo=1, hi=100)
+    bandwidth_hz: tuple = option((5.0, 5.0, 5.0), lo=0.0, lo_open=True, hi=1e4)
+    damping_ratio: tuple = option((0.6, 0.6, 0.6), lo=0.0, lo_open=True, hi=10.0)
+    kd_scale: tuple = option((1.0, 1.0, 1.0), lo=0.0, lo_open=True, hi=1e3)
+    counts_per_rev: int = option(1048576, lo=4, hi=2**40)
+    observer_bandwidth_hz: float = option(100.0, lo=0.0, lo_open=True, hi=1e5)
+
+    def check(self) -> None:
+        if max(self.bandwidth_hz) >= self.fs_hz / 10:
+            raise TwinConfigError("[controller] bandwidth_hz must be well below fs_hz / 10")
+        if self.observer_bandwidth_hz >= self.fs_hz / 4:
+            raise TwinConfigError("[controller] observer_bandwidth_hz must be below fs_hz / 4")
 
     @property
     def kp(self) -> np.ndarray:
@@ -117,25 +140,36 @@ _DEFAULT_CROSSTALK = ((1.0, 0.02, -0.015), (0.012, 1.0, 0.025), (-0.018, 0.03, 1
 
 
 @dataclass(frozen=True)
-class SensorParams:
+class SensorParams(Options):
     """Triaxial accelerometer at the origin of frame 3, axes along frame 3 (``[sensor]``).
 
     Output = high-pass(C · specific force in frame 3) + white noise, with ``C`` the cross-talk
     matrix (unit diagonal, off-diagonal transverse sensitivity).
     """
 
-    highpass_hz: float = 3.0
-    noise_rms_m_s2: float = 0.003
-    crosstalk: tuple = _DEFAULT_CROSSTALK
+    TABLE: ClassVar[str] = "sensor"
+
+    highpass_hz: float = option(3.0, lo=0.0, lo_open=True, hi=1e4)
+    noise_rms_m_s2: float = option(0.003, lo=0.0, hi=1e3)
+    crosstalk: tuple = option(_DEFAULT_CROSSTALK, lo=-10.0, hi=10.0)
+
+    def check(self) -> None:
+        if abs(np.linalg.det(np.asarray(self.crosstalk, dtype=float))) < 1e-3:
+            raise TwinConfigError("[sensor] crosstalk must be an invertible 3x3 matrix "
+                                  "(|det| >= 1e-3)")
 
 
 @dataclass(frozen=True)
 class TwinParams:
-    """All parameters of the digital twin."""
+    """All parameters of the digital twin; the checks between its tables run on construction."""
 
     robot: RobotParams = field(default_factory=RobotParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     sensor: SensorParams = field(default_factory=SensorParams)
+
+    def __post_init__(self):
+        if self.sensor.highpass_hz >= self.controller.fs_hz / 4:
+            raise TwinConfigError("[sensor] highpass_hz must be below [controller] fs_hz / 4")
 
     @classmethod
     def from_config(cls, cfg: dict) -> "TwinParams":
@@ -146,74 +180,23 @@ class TwinParams:
         TwinConfigError
             On an unknown key in ``[robot]``, ``[controller]`` or ``[sensor]`` or an invalid value.
         """
-        parts = {}
-        for section, klass in (("robot", RobotParams), ("controller", ControllerParams),
-                               ("sensor", SensorParams)):
-            table = dict(cfg.get(section, {}) or {})
-            parts[section] = _build(klass, table, section)
-        out = cls(**parts)
-        out.validate()
-        return out
+        try:
+            return cls(robot=RobotParams.from_config(cfg),
+                       controller=ControllerParams.from_config(cfg),
+                       sensor=SensorParams.from_config(cfg))
+        except TwinConfigError:
+            raise
+        except ConfigError as exc:
+            raise TwinConfigError(str(exc)) from None
 
     def replace(self, **sections) -> "TwinParams":
-        """Copy with fields replaced, e.g. ``p.replace(controller={"kd_scale": (1, 1, 3)})``."""
-        new = {}
-        for name in ("robot", "controller", "sensor"):
-            part = getattr(self, name)
-            if name in sections:
-                part = _build(type(part), dict(sections.pop(name)), name, base=part)
-            new[name] = part
-        if sections:
-            raise TwinConfigError(f"unknown parameter section(s): {sorted(sections)}")
-        out = TwinParams(**new)
-        out.validate()
-        return out
-
-    def validate(self) -> None:
-        """Raise :class:`TwinConfigError` on physically meaningless values."""
-        r, c, s = self.robot, self.controller, self.sensor
-        positive = {"robot.l2_m": r.l2_m, "robot.l3_m": r.l3_m, "robot.link2_mass_kg": r.link2_mass_kg,
-                    "robot.tube_mass_per_length_kg_m": r.tube_mass_per_length_kg_m,
-                    "robot.tube_ei_y_nm2": r.tube_ei_y_nm2, "robot.tube_ei_z_nm2": r.tube_ei_z_nm2,
-                    "robot.joint1_inertia_kg_m2": r.joint1_inertia_kg_m2,
-                    "controller.fs_hz": c.fs_hz, "controller.observer_bandwidth_hz": c.observer_bandwidth_hz,
-                    "sensor.highpass_hz": s.highpass_hz}
-        for name, val in positive.items():
-            if not val > 0:
-                raise TwinConfigError(f"{name} must be > 0, got {val}")
-        nonneg = {"robot.tip_mass_kg": r.tip_mass_kg, "robot.link3_hub_mass_kg": r.link3_hub_mass_kg,
-                  "robot.friction_smoothing_rad_s": r.friction_smoothing_rad_s,
-                  "sensor.noise_rms_m_s2": s.noise_rms_m_s2}
-        for name, val in nonneg.items():
-            if not val >= 0:
-                raise TwinConfigError(f"{name} must be >= 0, got {val}")
-        for name in ("friction_viscous_nm_s_rad", "friction_coulomb_nm", "torque_limit_nm",
-                     "link2_inertia_kg_m2", "link3_hub_inertia_kg_m2"):
-            if min(getattr(r, name)) < 0:
-                raise TwinConfigError(f"robot.{name} must be >= 0")
-        if min(r.torque_limit_nm) <= 0:
-            raise TwinConfigError("robot.torque_limit_nm must be > 0")
-        if len(r.modal_damping) != 2 or min(r.modal_damping) < 0:
-            raise TwinConfigError("robot.modal_damping must be 2 non-negative damping ratios")
-        if min(r.friction_coulomb_nm) > 0 and r.friction_smoothing_rad_s <= 0:
-            raise TwinConfigError("robot.friction_smoothing_rad_s must be > 0 with Coulomb friction")
-        if not -0.5 < r.model_mismatch < 0.5:
-            raise TwinConfigError(f"robot.model_mismatch must be in (-0.5, 0.5), got {r.model_mismatch}")
-        if not (isinstance(c.substeps, int) and c.substeps >= 1):
-            raise TwinConfigError(f"controller.substeps must be a positive integer, got {c.substeps}")
-        if not (isinstance(c.counts_per_rev, int) and c.counts_per_rev >= 4):
-            raise TwinConfigError(f"controller.counts_per_rev must be an integer >= 4, got {c.counts_per_rev}")
-        if min(c.bandwidth_hz) <= 0 or min(c.damping_ratio) <= 0 or min(c.kd_scale) <= 0:
-            raise TwinConfigError("controller.bandwidth_hz, damping_ratio and kd_scale must be > 0")
-        if max(c.bandwidth_hz) >= c.fs_hz / 10:
-            raise TwinConfigError("controller.bandwidth_hz must be well below fs_hz / 10")
-        if c.observer_bandwidth_hz >= c.fs_hz / 4:
-            raise TwinConfigError("controller.observer_bandwidth_hz must be below fs_hz / 4")
-        if s.highpass_hz >= c.fs_hz / 4:
-            raise TwinConfigError("sensor.highpass_hz must be below fs_hz / 4")
-        xt = np.asarray(s.crosstalk, dtype=float)
-        if xt.shape != (3, 3) or not np.all(np.isfinite(xt)) or abs(np.linalg.det(xt)) < 1e-3:
-            raise TwinConfigError("sensor.crosstalk must be a finite, invertible 3x3 matrix")
+        """Copy with fields of its tables replaced (:func:`dataclasses.replace` on each), e.g.
+        ``p.replace(controller={"kd_scale": (1, 1, 3)})``."""
+        unknown = sorted(set(sections) - {"robot", "controller", "sensor"})
+        if unknown:
+            raise TwinConfigError(f"unknown parameter section(s): {unknown}")
+        return dataclasses.replace(self, **{name: dataclasses.replace(getattr(self, name), **kw)
+                                            for name, kw in sections.items()})
 
     # --- derived quantities ------------------------------------------------------------------
     @property
@@ -275,42 +258,3 @@ def damping_matrix(b: dict, zeta) -> np.ndarray:
     w = np.sqrt(np.maximum(w2, 0.0))
     mp = b["mass"] @ phi
     return mp @ np.diag(2 * np.asarray(zeta) * w) @ mp.T
-
-
-def _build(klass, table: dict, section: str, base=None):
-    names = {f.name: f for f in dataclasses.fields(klass)}
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise TwinConfigError(f"[{section}]: unknown key(s): {', '.join(unknown)}")
-    base = base if base is not None else klass()
-    kwargs = {}
-    for name, f in names.items():
-        if name not in table:
-            continue
-        val = table[name]
-        default = getattr(base, name)
-        try:
-            if name == "crosstalk":
-                arr = np.asarray(val, dtype=float)
-                if arr.shape != (3, 3):
-                    raise ValueError("expected a 3x3 matrix")
-                val = tuple(tuple(float(v) for v in row) for row in arr)
-            elif isinstance(default, tuple):
-                arr = np.asarray(val, dtype=float).reshape(-1)
-                if arr.size != len(default):
-                    raise ValueError(f"expected {len(default)} entries, got {arr.size}")
-                val = tuple(float(v) for v in arr)
-            elif isinstance(default, bool):
-                val = bool(val)
-            elif isinstance(default, int):
-                if isinstance(val, bool) or int(val) != val:
-                    raise ValueError("expected an integer")
-                val = int(val)
-            else:
-                if isinstance(val, bool):
-                    raise ValueError("expected a number")
-                val = float(val)
-        except (TypeError, ValueError) as exc:
-            raise TwinConfigError(f"[{section}] {name}: invalid value {val!r} ({exc})") from None
-        kwargs[name] = val
-    return dataclasses.replace(base, **kwargs)

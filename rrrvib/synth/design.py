@@ -15,7 +15,6 @@ import numpy as np
 import control as ct
 import scipy.signal as sps
 
-from ..config import coerce_like
 from ..errors import ConfigError
 from ..analysis.freqresp import freqresp_points
 from ..analysis.grid import frequency_grid_hz
@@ -24,83 +23,17 @@ from ..analysis.lti import count_unstable_poles, discretize_plant
 from ..analysis.margins import LoopMargins, loop_margins
 from ..analysis.modes import mode_of
 from ..analysis.nyquist import nyquist_stable
+from ..specs import Specs
 from .genplant import mixed_sensitivity_plant
-from .hinf import SOLVERS, hinfsyn
+from .hinf import hinfsyn
+from .options import SynthOptions
 from .plant_checks import SynthesisError
 from .verify import bilinear_c2d, bilinear_d2c, verify_controller
 from .weights import control_weight, performance_weight, robustness_weight
 
-__all__ = ["SYNTH_DEFAULTS", "synth_config", "DesignResult", "design_compensator",
+__all__ = ["DesignResult", "design_compensator",
            "filter_ss", "perturb_mode", "loop_checks",
            "implemented_compensator"]
-
-#: Defaults of the ``[synth]`` table; ``configs/default.toml`` holds the same values.
-SYNTH_DEFAULTS: dict = {
-    "solver": "lmi",              # "lmi" (LMIs, lmi_engine below) | "riccati" (slycot)
-    "lmi_engine": "auto",         # SDP solver of the LMIs: "ipm" (rrrvib.synth.sdp), "clarabel"
-                                  # (cvxpy + Clarabel), "auto": ipm, Clarabel for a step it fails
-    "backoff": 0.02,              # delivered gamma = (1 + backoff) * optimal gamma
-    "method": "discrete",         # "discrete": ZOH plant, w-plane synthesis; "continuous"
-    "mode_freq_hz": 28.0,         # hint: the first mode is the pole pair nearest to this
-    "delay_samples": 0,           # computational delay of the real-time loop [samples]
-    "s_peak_db": -20.0,           # W_p: bound on |S| at the first mode (gamma = 1)
-    "s_max_db": 5.5,              # W_p: bound on |S| away from the mode
-    "wp_rel_width": 0.02,         # W_p: relative half-width of the attenuation band
-    "wp_center": "nominal",       # W_p centre: "nominal" model's first mode, or "set": the
-                                  # middle of the first modes of all configurations' fits
-    "wu_band_db": -5.0,           # W_u in the active band [dB re (m/s^2)/N]
-    "wu_low_hz": 20.0,            # W_u back to band level above this [Hz]
-    "wu_low_db": 40.0,            # W_u at DC [dB]
-    "wu_order_low": 3,
-    "wu_high_hz": 45.0,           # W_u rises above this [Hz]
-    "wu_high_db": 30.0,           # W_u at infinity [dB]
-    "wu_order_high": 2,
-    "wt_scale": 1.0,              # W_t = wt_scale * W_m in synthesis
-    "wt_order": 2,                # W_t: real zero/pole pairs of an upper bound of |W_m| (0: W_m)
-    "force_gain": 0.15,           # weight of the force disturbance at the plant input [N]
-    "noise_gain": 0.0,            # weight of a sensor-noise input on the measurement (0: none)
-    "rs_exclude_rel": 0.0,        # if > 0: RS check also reported outside f1 (1 +- this)
-    "reduce_order": 0,            # 0: full order; else balanced truncation of C to this order
-    "perturb_freq_scale": [0.97, 1.03],
-    "perturb_zeta_scale": [0.5, 2.0],
-    "perturb_gain_scale": [0.8, 1.2],
-    "spec_pm_deg": 30.0,          # acceptance: phase margin >=
-    "spec_s_mode_db": -14.0,      # acceptance: |S(f1)| <=
-    "spec_s_max_db": 7.0,         # acceptance: max |S| <=
-}
-
-
-def synth_config(cfg_synth: dict | None) -> dict:
-    """The ``[synth]`` table with defaults filled in; unknown keys raise :class:`ConfigError`."""
-    cfg_synth = dict(cfg_synth or {})
-    unknown = sorted(set(cfg_synth) - set(SYNTH_DEFAULTS))
-    if unknown:
-        raise ConfigError(f"[synth]: unknown key(s): {', '.join(unknown)}")
-    out = dict(SYNTH_DEFAULTS)
-    out.update({k: coerce_like("synth", k, v, SYNTH_DEFAULTS[k],
-                               any_length=k.startswith("perturb_"))
-                for k, v in cfg_synth.items()})
-    if out["solver"] not in SOLVERS:
-        raise ConfigError(f"[synth] solver: expected one of {SOLVERS}, got {out['solver']!r}")
-    if out["lmi_engine"] not in ("auto", "ipm", "clarabel"):
-        raise ConfigError(f"[synth] lmi_engine: expected 'auto', 'ipm' or 'clarabel', "
-                          f"got {out['lmi_engine']!r}")
-    if out["wp_center"] not in ("nominal", "set"):
-        raise ConfigError(f"[synth] wp_center: expected 'nominal' or 'set', "
-                          f"got {out['wp_center']!r}")
-    if out["method"] not in ("discrete", "continuous"):
-        raise ConfigError(f"[synth] method: expected 'discrete' or 'continuous', "
-                          f"got {out['method']!r}")
-    for k in ("backoff", "noise_gain", "force_gain", "wp_rel_width", "mode_freq_hz", "wu_low_hz",
-              "wu_high_hz", "wt_scale"):
-        if not isinstance(out[k], (int, float)) or out[k] < 0:
-            raise ConfigError(f"[synth] {k}: expected a non-negative number, got {out[k]!r}")
-    if isinstance(out["wt_order"], bool) or not isinstance(out["wt_order"], int) \
-            or out["wt_order"] < 0:
-        raise ConfigError(f"[synth] wt_order: expected a non-negative integer, "
-                          f"got {out['wt_order']!r}")
-    return out
-
 
 @dataclass
 class DesignResult:
@@ -264,66 +197,73 @@ def loop_checks(K_impl, P_d, mode_hz: float, freq_hz=None) -> dict:
             "margins": loop_margins(L, f, s_at_hz=mode_hz)}
 
 
-def weight_center_hz(cfg, mode_hz, G_set=None) -> float:
-    """Centre of ``W_p``: the nominal first mode, or the middle of the set's first modes."""
-    if cfg["wp_center"] != "set" or not G_set:
+def weight_center_hz(opts: SynthOptions, mode_hz, G_set=None) -> float:
+    """Centre of ``W_p``: the nominal first mode (``wp_center = "nominal"``), or the middle
+    of the first modes of ``G_set`` (``"set"``), each the pole pair nearest to ``mode_hz``."""
+    if opts.wp_center != "set" or not G_set:
         return float(mode_hz)
-    modes = [mode_of(ct.ss(G), cfg["mode_freq_hz"])[0] for G in G_set]
+    modes = [mode_of(ct.ss(G), mode_hz)[0] for G in G_set]
     return float(0.5 * (min(modes) + max(modes)))
 
 
-def _weights(cfg, mode_hz, W_m, fs_hz, tustin=None):
-    W_p = performance_weight(mode_hz, cfg["s_peak_db"], cfg["s_max_db"], cfg["wp_rel_width"])
-    W_u = control_weight(cfg["wu_band_db"], cfg["wu_low_hz"], cfg["wu_low_db"],
-                         cfg["wu_high_hz"], cfg["wu_high_db"],
-                         order_low=int(cfg["wu_order_low"]), order_high=int(cfg["wu_order_high"]))
+def _weights(opts: SynthOptions, mode_hz, W_m, fs_hz, tustin=None):
+    W_p = performance_weight(mode_hz, opts.wp_s_peak_db, opts.wp_s_max_db, opts.wp_rel_width)
+    W_u = control_weight(opts.wu_band_db, opts.wu_low_hz, opts.wu_low_db,
+                         opts.wu_high_hz, opts.wu_high_db,
+                         order_low=opts.wu_order_low, order_high=opts.wu_order_high)
     # the RS check judges |W_m T| up to Nyquist: bound W_m where the discrete W_t acts
     hi = 0.4995 if tustin is not None else 0.49
-    W_t = robustness_weight(W_m, cfg["wt_scale"], cfg["wt_order"],
+    W_t = robustness_weight(W_m, opts.wt_scale, opts.wt_order,
                             band_hz=(1.0, hi * float(fs_hz)), tustin=tustin)
     return W_p, W_u, W_t
 
 
-def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = None,
-                      G_set=None) -> tuple[ct.StateSpace, dict]:
+def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
+                      G_set=None, *, mode_hint_hz: float | None = None
+                      ) -> tuple[ct.StateSpace, dict]:
     """The weighted mixed-sensitivity plant the H-infinity synthesis solves.
+
+    ``opts`` is the ``[synth]`` table (default: every default); the first mode is the pole
+    pair of ``G_nom`` nearest to ``mode_hint_hz`` (default ``[specs] mode_hz``'s default).
 
     Returns ``(gp, parts)``: ``gp`` discrete (``method = "discrete"``) or continuous, inputs
     ``[w..., u]``, outputs ``[z..., y]`` with one measurement and one control; ``parts`` holds
     ``G_nom`` (state space), ``mode_hz``, ``mode_zeta``, ``W_p``, ``W_u``, ``W_t``
     (continuous), ``F_d`` and ``P_d`` (discrete filter and ZOH plant).
     """
-    cfg = synth_config(cfg_synth)
+    opts = SynthOptions() if opts is None else opts
+    mode_hint_hz = Specs().mode_hz if mode_hint_hz is None else mode_hint_hz
     dt = 1.0 / float(fs_hz)
     G_nom = ct.ss(G_nom)
     if not G_nom.isctime(strict=True):
         raise SynthesisError("ill_posed", "G_nom must be a continuous-time model")
     try:
-        mode_hz, mode_zeta = mode_of(G_nom, cfg["mode_freq_hz"])
+        mode_hz, mode_zeta = mode_of(G_nom, mode_hint_hz)
     except ValueError:
         raise SynthesisError("ill_posed",
                              "G_nom has no lightly damped (complex) pole pair") from None
     alpha = _prewarp_alpha(mode_hz, dt)
-    W_p, W_u, W_t = _weights(cfg, weight_center_hz(cfg, mode_hz, G_set), W_m, fs_hz,
-                             (alpha, dt) if cfg["method"] == "discrete" else None)
+    W_p, W_u, W_t = _weights(opts, weight_center_hz(opts, mode_hz, G_set), W_m, fs_hz,
+                             (alpha, dt) if opts.method == "discrete" else None)
     F_d = filter_ss(F_ba, dt)
-    P_d = discretize_plant(G_nom, dt, int(cfg["delay_samples"]))
-    if cfg["method"] == "discrete":
+    P_d = discretize_plant(G_nom, dt, opts.delay_samples)
+    if opts.method == "discrete":
         wd = [bilinear_c2d(ct.ss(W), alpha, dt) for W in (W_p, W_u, W_t)]
-        gp = mixed_sensitivity_plant(P_d, F_d, *wd, force_gain=cfg["force_gain"],
-                                     noise_gain=cfg["noise_gain"])
+        gp = mixed_sensitivity_plant(P_d, F_d, *wd, force_gain=opts.force_gain,
+                                     noise_gain=opts.noise_gain)
     else:
-        if cfg["delay_samples"]:
+        if opts.delay_samples:
             raise ConfigError("[synth] delay_samples needs method = 'discrete'")
         F_c = bilinear_d2c(F_d, 2.0 / dt)
         gp = mixed_sensitivity_plant(G_nom, F_c, ct.ss(W_p), ct.ss(W_u), ct.ss(W_t),
-                                     force_gain=cfg["force_gain"], noise_gain=cfg["noise_gain"])
+                                     force_gain=opts.force_gain, noise_gain=opts.noise_gain)
     return gp, {"G_nom": G_nom, "mode_hz": mode_hz, "mode_zeta": mode_zeta, "W_p": W_p,
                 "W_u": W_u, "W_t": W_t, "F_d": F_d, "P_d": P_d}
 
 
-def design_compensator(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = None, *,
-                       solver: str | None = None, G_set=None, progress=None) -> DesignResult:
+def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
+                       specs: Specs | None = None, *, solver: str | None = None, G_set=None,
+                       progress=None) -> DesignResult:
     """Design, discretise and verify the vibration compensator.
 
     Parameters
@@ -336,10 +276,13 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = 
         Continuous multiplicative uncertainty bound, ``|G_i / G_nom - 1| <= |W_m|``.
     fs_hz : float
         Controller rate [Hz].
-    cfg_synth : dict, optional
-        The ``[synth]`` table (:data:`SYNTH_DEFAULTS` fills what is missing).
+    opts : SynthOptions, optional
+        The ``[synth]`` table (default: every default).
+    specs : Specs, optional
+        The ``[specs]`` table: where the first mode is sought and the acceptance limits the
+        design is verified against (default: every default).
     solver : {"lmi", "riccati"}, optional
-        Overrides ``cfg_synth["solver"]``.
+        Overrides ``opts.solver``.
     G_set : sequence of control LTI, optional
         Further plants (e.g. the per-configuration fits) checked like the perturbed plants.
     progress : callable, optional
@@ -365,35 +308,36 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, cfg_synth: dict | None = 
     """
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
-    cfg = synth_config(cfg_synth)
-    solver = solver or cfg["solver"]
+    opts = SynthOptions() if opts is None else opts
+    specs = Specs() if specs is None else specs
+    solver = solver or opts.solver
     dt = 1.0 / float(fs_hz)
     say("building generalized plant")
-    gp, parts = generalized_plant(G_nom, F_ba, W_m, fs_hz, cfg, G_set)
+    gp, parts = generalized_plant(G_nom, F_ba, W_m, fs_hz, opts, G_set, mode_hint_hz=specs.mode_hz)
     G_nom, mode_hz, mode_zeta = parts["G_nom"], parts["mode_hz"], parts["mode_zeta"]
     W_p, W_u, W_t, F_d, P_d = (parts[k] for k in ("W_p", "W_u", "W_t", "F_d", "P_d"))
     say(f"synthesis ({solver}, {gp.nstates} states)")
-    opts = {"engine": cfg["lmi_engine"]} if solver == "lmi" else {}
-    K, _, gam, info = hinfsyn(gp, 1, 1, solver=solver, backoff=float(cfg["backoff"]), **opts)
+    engine = {"engine": opts.lmi_engine} if solver == "lmi" else {}
+    K, _, gam, info = hinfsyn(gp, 1, 1, solver=solver, backoff=opts.backoff, **engine)
     K = ct.ss(K)
     info = dict(info, full_order=int(K.nstates))
 
     alpha_mode = _prewarp_alpha(mode_hz, dt)
-    if cfg["method"] == "discrete":
+    if opts.method == "discrete":
         C_d = ct.ss(-1.0 * K)
     else:
         C_d = bilinear_c2d(ct.ss(-1.0 * K), alpha_mode, dt)
-    if int(cfg["reduce_order"]) and int(cfg["reduce_order"]) < C_d.nstates:
+    if opts.reduce_order and opts.reduce_order < C_d.nstates:
         from .reduce import balanced_truncation
-        say(f"reducing compensator {C_d.nstates} -> {cfg['reduce_order']}")
-        C_d, hsv = balanced_truncation(C_d, int(cfg["reduce_order"]))
+        say(f"reducing compensator {C_d.nstates} -> {opts.reduce_order}")
+        C_d, hsv = balanced_truncation(C_d, opts.reduce_order)
         info["hankel_singular_values"] = hsv
     C_d = ct.ss(C_d.A, C_d.B, C_d.C, C_d.D, dt, inputs=["accel_f"], outputs=["f3_y"])
     C_c = bilinear_d2c(C_d, alpha_mode)
     K_impl = implemented_compensator(C_d, F_d)
 
     say("verifying")
-    result = _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt)
+    result = _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts, specs, mode_hz, G_set, dt)
     specs = result.pop("specs")
     out = DesignResult(C_d=C_d, C_c=C_c, K_impl=K_impl, F_d=F_d,
                        F_ba=tuple(np.atleast_1d(np.asarray(x, float)) for x in F_ba),
@@ -413,7 +357,8 @@ def _prewarp_alpha(f_hz: float, dt: float) -> float:
     return w / np.tan(w * dt / 2.0)
 
 
-def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt) -> dict:
+def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, specs: Specs,
+            mode_hz, G_set, dt) -> dict:
     nominal = loop_checks(K_impl, P_d, mode_hz)
     if not nominal["stable"]:
         raise SynthesisError("verification", "discrete loop with the nominal plant is unstable "
@@ -425,7 +370,7 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt)
         K_syn = ct.ss(-1.0 * C_d)
         v = verify_controller(gp, K_syn, 1, 1, gam, rtol=1e-3)
         rec["genplant_check"] = v
-        reduced = 0 < int(cfg["reduce_order"]) < int(gp.nstates)
+        reduced = 0 < opts.reduce_order < int(gp.nstates)
         if not v["stable"] or not (v["ok"] or reduced):
             # a reduced compensator is judged by its own recomputed level, not the full one's
             raise SynthesisError("verification", "the delivered compensator fails the "
@@ -445,22 +390,22 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt)
     k = int(np.argmax(wt))
     rs = {"wm_t_peak": float(wt[k]), "wm_t_peak_freq_hz": float(f[k]),
           "satisfied": bool(wt[k] < 1.0)}
-    if cfg["rs_exclude_rel"] > 0:
-        band = np.abs(f / mode_hz - 1.0) <= cfg["rs_exclude_rel"]
+    if opts.rs_exclude_rel > 0:
+        band = np.abs(f / mode_hz - 1.0) <= opts.rs_exclude_rel
         k2 = int(np.argmax(np.where(band, -np.inf, wt)))
         rs.update(outside_mode_peak=float(wt[k2]), outside_mode_peak_freq_hz=float(f[k2]),
-                  exclude_band_hz=(mode_hz * (1 - cfg["rs_exclude_rel"]),
-                                   mode_hz * (1 + cfg["rs_exclude_rel"])),
+                  exclude_band_hz=(mode_hz * (1 - opts.rs_exclude_rel),
+                                   mode_hz * (1 + opts.rs_exclude_rel)),
                   outside_mode_satisfied=bool(wt[k2] < 1.0))
 
     perturbed = []
     cases = [({"freq_scale": fs, "zeta_scale": zs, "gain_scale": gs},
               perturb_mode(G_nom, mode_hz, fs, zs, gs))
-             for fs in cfg["perturb_freq_scale"] for zs in cfg["perturb_zeta_scale"]
-             for gs in cfg["perturb_gain_scale"]]
+             for fs in opts.perturb_freq_scale for zs in opts.perturb_zeta_scale
+             for gs in opts.perturb_gain_scale]
     cases += [({"set_index": i}, G) for i, G in enumerate(G_set or [])]
     for desc, G in cases:
-        Pd = discretize_plant(G, dt, int(cfg["delay_samples"]))
+        Pd = discretize_plant(G, dt, opts.delay_samples)
         try:
             fi, _ = mode_of(G, mode_hz)
         except ValueError:
@@ -472,12 +417,12 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, cfg, mode_hz, G_set, dt)
 
     specs = {
         # |PM|: with several crossovers a negative PM is a margin against phase lead
-        "phase_margin_deg": {"value": abs(m.pm_deg), "limit": cfg["spec_pm_deg"],
-                             "ok": bool(abs(m.pm_deg) >= cfg["spec_pm_deg"])},
-        "s_mode_db": {"value": m.s_at_db, "limit": cfg["spec_s_mode_db"],
-                      "ok": bool(m.s_at_db <= cfg["spec_s_mode_db"])},
-        "s_max_db": {"value": m.s_max_db, "limit": cfg["spec_s_max_db"],
-                     "ok": bool(m.s_max_db <= cfg["spec_s_max_db"])},
+        "phase_margin_deg": {"value": abs(m.pm_deg), "limit": specs.pm_min_deg,
+                             "ok": bool(abs(m.pm_deg) >= specs.pm_min_deg)},
+        "s_mode_db": {"value": m.s_at_db, "limit": specs.s_at_mode_max_db,
+                      "ok": bool(m.s_at_db <= specs.s_at_mode_max_db)},
+        "s_max_db": {"value": m.s_max_db, "limit": specs.s_max_db,
+                     "ok": bool(m.s_max_db <= specs.s_max_db)},
         "perturbed_stable": {"value": sum(p["stable"] for p in perturbed),
                              "limit": len(perturbed),
                              "ok": all(p["stable"] for p in perturbed)},

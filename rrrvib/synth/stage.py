@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 from .. import __version__
-from ..axes import AXES
 from ..errors import ConfigError, DataFormatError, RrrvibError
 from ..io.artifact import Artifact, root_attrs, write_artifact
 from ..io.atomic import check_output
@@ -16,6 +15,8 @@ from ..io.ident_file import IdentResult, identification
 from ..io.jsonsafe import json_safe
 from ..io.provenance import file_sha256, recorded_inputs
 from ..io.synth_file import is_verified, synth_tree
+from ..specs import Specs
+from .options import SynthOptions
 
 STAGE = "synth"
 
@@ -29,20 +30,11 @@ def read_input(path) -> Artifact:
     return read_stage_input(STAGE, path)
 
 
-def synth_axes(cfg: dict) -> tuple[list[str], dict]:
-    """The axes to compensate (``[synth] axes``, default ``["y"]``) and the rest of the table."""
-    table = dict(cfg.get("synth", {}))
-    axes = table.pop("axes", ["y"])
-    if not isinstance(axes, list) or not axes or any(a not in AXES for a in axes):
-        raise ConfigError(f"[synth] axes must be a non-empty list of 'x', 'y', 'z', got {axes!r}")
-    return axes, table
-
-
-def design_axes(ident: IdentResult, cfg: dict) -> dict:
+def design_axes(ident: IdentResult, opts: SynthOptions, specs: Specs) -> dict:
     """Design one compensator per configured axis from an identification."""
     from .design import design_compensator
 
-    axes, table = synth_axes(cfg)
+    axes = opts.axes
     designs = {}
     for axis in axes:
         if axis not in ident.axes:
@@ -50,8 +42,8 @@ def design_axes(ident: IdentResult, cfg: dict) -> dict:
                                   f"identification has {list(ident.axes)}")
         m = ident.models[axis]
         try:
-            designs[axis] = design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, table,
-                                               G_set=m.fits)
+            designs[axis] = design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, opts,
+                                               specs, G_set=m.fits)
         except ConfigError:
             raise
         except ValueError as exc:  # SynthesisError and numerical failures
@@ -64,13 +56,14 @@ def design_axes(ident: IdentResult, cfg: dict) -> dict:
 def run_synth(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
               exports: bool = True, plots: bool = True) -> Path:
     """Design, verify and write the compensators; export .mat / SOS JSON next to ``output``."""
+    opts, specs = SynthOptions.from_config(cfg), Specs.from_config(cfg)
     check_output(output, force)
     out = Path(output)
     fig_dir = out.parent / "figures"
     if plots:  # a figures path that cannot be a directory fails now, not after the design
         prepare_dir(fig_dir, "figures")
     ident = identification(art)
-    designs = design_axes(ident, cfg)
+    designs = design_axes(ident, opts, specs)
     path = write_artifact(output, STAGE, synth_tree(ident, designs), config_text=config_text,
                           seed=cfg["seed"], inputs={"identify": art}, force=force)
     # the verified design is written and complete; exports and figures are by-products

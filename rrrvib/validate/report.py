@@ -214,10 +214,10 @@ def _fig_freq(A, summary):
             axs[1].set_ylabel("phase [deg]")
             axs[0].set_ylim(-60, 20)
         else:
-            opts = summary.get("options", {})
-            if opts:
-                axs[0].axhline(opts["s_max_db"], color="k", ls="--", lw=0.7)
-                axs[0].plot([opts["mode_hz"]], [opts["s_at_mode_max_db"]], "kv")
+            specs = summary.get("specs", {})
+            if specs:
+                axs[0].axhline(specs["s_max_db"], color="k", ls="--", lw=0.7)
+                axs[0].plot([specs["mode_hz"]], [specs["s_at_mode_max_db"]], "kv")
             axs[0].set_ylim(-40, 15)
         axs[-1].set_xlabel("f [Hz]")
         axs[-1].set_xlim(1, None)

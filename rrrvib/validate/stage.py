@@ -49,13 +49,15 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     Returns whether every requirement passed (the CLI exits 1 otherwise).
     """
     from .core import run_validation
+    from .options import ValidationSetup
     from .report import format_table, write_report
 
+    setup = ValidationSetup.from_config(cfg)
     out = check_output(output, force)
     if report:  # a report path that cannot be a directory fails now, not after the run
         prepare_dir(out.parent / "report", "report")
     frf = read_identification(art).frf_arrays()
-    result = run_validation(design(art).validation_design(), frf, cfg, progress=progress)
+    result = run_validation(design(art).validation_design(), frf, setup, progress=progress)
     summary = result["summary"]
     write_artifact(out, STAGE, validate_tree(summary, result["arrays"]), config_text=config_text,
                    seed=cfg["seed"], inputs={"synth": art}, force=force)
