@@ -315,7 +315,7 @@ IDENT_CASES = {
     "sampling_rate_below_band": (lambda f: f["excite/fs_hz"].__setitem__((), 500.0),
                                  "[identify] f_max_hz = 400.0 must be below Nyquist (250.0 Hz)"),
     "nonpositive_sampling_rate": (lambda f: f["excite/fs_hz"].__setitem__((), -1000.0),
-                                  "dataset 'excite/fs_hz' must be positive"),
+                                  "dataset 'excite/fs_hz' must be a positive sample rate"),
 }
 
 
@@ -446,12 +446,15 @@ def test_validate_refuses_unverified(chain, tmp_path, out_dir, case):
 # --- excite: invalid experiments ----------------------------------------------------------------
 
 EXCITE_CASES = {
-    "zero_excitation": ("force_rms_n = 0.0", "[excite] force_rms_n must be > 0, got 0.0"),
-    "nan_duration": ("duration_s = nan", "[excite] duration_s must be > 0, got nan"),
+    "zero_excitation": ("force_rms_n = 0.0",
+                        "[excite] force_rms_n must be a finite number in (0, 10000], got 0.0"),
+    "nan_duration": ("duration_s = nan",
+                     "[excite] duration_s must be a finite number in (0, 3600], got nan"),
     "records_too_short": ("duration_s = 0.1", "gives records of 100 samples at 1000 Hz, too short"),
-    "wrong_type": ('q2_grid_rad = ["up"]', "[excite]: invalid value: could not convert string to float"),
-    "wrong_shape": ("band_hz = [2.0]", "[excite] band_hz must be [low, high]"),
-    "unknown_key": ("duration = 4.0", "[excite]: unknown key(s): duration"),
+    "wrong_type": ('q2_grid_rad = ["up"]',
+                   "[excite] q2_grid_rad must be a non-empty list of finite numbers"),
+    "wrong_shape": ("band_hz = [2.0]", "[excite] band_hz must be a list of 2 finite numbers"),
+    "unknown_key": ("duration = 4.0", "[excite] duration: unknown key (did you mean duration_s?)"),
 }
 
 
@@ -569,8 +572,10 @@ def test_run_bad_config_and_directory(tmp_path, chain):
     short = tmp_path / "short.toml"
     short.write_text(TINY.replace("duration_s = 4.0", "duration_s = 0.2"))
     run_dir = tmp_path / "r"
-    expect_failure(("run", "-c", short, "-d", run_dir), [], f"excite ({short})", "too short")
-    assert not [p for p in os.listdir(run_dir) if p.endswith((".h5", ".tmp"))]
+    # every stage's configuration is checked before the first stage runs
+    expect_failure(("run", "-c", short, "-d", run_dir), [], f"{short}: [excite] duration_s",
+                   "too short")
+    assert not run_dir.exists() or not os.listdir(run_dir)
 
 
 def test_run_stage_failure_keeps_earlier_outputs(tmp_path, chain):
