@@ -54,6 +54,7 @@ def refused(toml_text: str) -> str:
     ("[excite]\nband_hz = [2, true]", "[excite] band_hz must be a list of 2 finite numbers"),
     ('[validate]\nrequirements = "torque_limits"', "[validate] requirements must be a list of"),
     ("[controller]\nsubsteps = [4]", "[controller] substeps must be an integer in [1, 100]"),
+    ("[synth]\nwp_s_peak_db = 6.0", "[synth] wp_s_peak_db = 6 must be below wp_s_max_db = 5.5"),
     # unknown and moved keys
     ("[validate]\npm_min_degs = 30", "[validate] pm_min_degs: unknown key (did you mean [specs] "
                                           "pm_min_deg?)"),

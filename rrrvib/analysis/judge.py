@@ -46,7 +46,7 @@ def judge_loop(name, freq_hz, L, opts, *, n_open_loop_unstable=0, reliable=None,
         Frequency points and loop gain ``-P K``.
     opts : object
         Limits ``pm_min_deg``, ``s_at_mode_max_db``, ``s_max_db`` and the mode ``mode_hz`` as
-        attributes (e.g. :class:`rrrvib.validate.options.ValidateOptions`).
+        attributes (e.g. :class:`rrrvib.specs.Specs`, the ``[specs]`` table).
     n_open_loop_unstable : int
     reliable : array_like of bool, optional
         Lines that may be judged (see :func:`margins_row`); stability uses every line.

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from ..axes import AXES
+from ..errors import ConfigError
 from ..options import Options, option
 from .hinf import SOLVERS
 
@@ -82,3 +83,8 @@ class SynthOptions(Options):
                                        any_length=True)
     perturb_gain_scale: tuple = option((0.8, 1.2), lo=0.0, lo_open=True, hi=100.0,
                                        any_length=True)
+
+    def check(self) -> None:
+        if not self.wp_s_peak_db < self.wp_s_max_db:
+            raise ConfigError(f"[synth] wp_s_peak_db = {self.wp_s_peak_db:g} must be below "
+                              f"wp_s_max_db = {self.wp_s_max_db:g} (W_p peaks at the mode)")
