@@ -121,24 +121,23 @@ def run_experiments(K_by_axis: dict, setup: ValidationSetup, mode_hz: float, tic
     return checks, summary, arrays
 
 
-def _task_arrays(task):
-    out = {k: task[k] for k in ("t_s", "q_ref_rad", "qd_ref_rad_s", "qdd_ref_rad_s2",
-                                "accel_ref_3_m_s2")}
-    out["enable_s"] = np.float64(task["enable_s"])
-    for name in ("off", "on"):
-        out[name] = dict(task[name])
-    out["psd"] = dict(task["psd"])
-    out["torque_limit_violations"] = task["torque_limit_violations"]
+def _experiment_arrays(res: dict, keys, groups) -> dict:
+    """The arrays of one experiment for validate.h5: ``keys`` as they are, ``groups`` (runs,
+    PSDs, windows) as sub-groups, the switch-on time and the torque-limit violations."""
+    out = {k: res[k] for k in keys}
+    out["enable_s"] = np.float64(res["enable_s"])
+    out.update({name: dict(res[name]) for name in groups})
+    out["torque_limit_violations"] = res["torque_limit_violations"]
     return out
+
+
+def _task_arrays(task):
+    return _experiment_arrays(task, ("t_s", "q_ref_rad", "qd_ref_rad_s", "qdd_ref_rad_s2",
+                                     "accel_ref_3_m_s2"), ("off", "on", "psd"))
 
 
 def _letters_arrays(let):
-    out = {k: let[k] for k in ("t_s", "p_ref_0_m", "pd_ref_0_m_s", "pdd_ref_0_m_s2",
-                               "char_index", "char_span_s", "q_ref_rad", "qd_ref_rad_s",
-                               "qdd_ref_rad_s2", "accel_ref_3_m_s2")}
-    out["enable_s"] = np.float64(let["enable_s"])
-    for name in ("on", "off"):
-        out[name] = dict(let[name])
-    out["windows_s"] = dict(let["windows_s"])
-    out["torque_limit_violations"] = let["torque_limit_violations"]
-    return out
+    return _experiment_arrays(let, ("t_s", "p_ref_0_m", "pd_ref_0_m_s", "pdd_ref_0_m_s2",
+                                    "char_index", "char_span_s", "q_ref_rad", "qd_ref_rad_s",
+                                    "qdd_ref_rad_s2", "accel_ref_3_m_s2"),
+                              ("on", "off", "windows_s"))
