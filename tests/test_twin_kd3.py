@@ -11,6 +11,7 @@ import pytest
 
 from rrrvib.config import load_config
 from rrrvib.excite.core import design_configurations
+from rrrvib.excite.options import ExciteOptions
 from rrrvib.robot.params import TwinParams
 from rrrvib.sim.linearize import linearize
 from rrrvib.validate.twin_kd3 import joint_margins, kd3_curve, kd3_point
@@ -22,7 +23,7 @@ KD3_FACTOR = 3.0  # [validate] kd3_factor of configs/default.toml
 def grid():
     cfg, _ = load_config("configs/default.toml")
     params = TwinParams.from_config(cfg)
-    q_all = design_configurations(cfg)
+    q_all = design_configurations(ExciteOptions.from_config(cfg))
     assert q_all.shape == (16, 3)
     return params, [(kd3_point(params, q, 1.0), kd3_point(params, q, KD3_FACTOR)) for q in q_all]
 

@@ -17,6 +17,7 @@ import numpy as np
 from rrrvib.config import load_config
 from rrrvib.errors import ConfigError
 from rrrvib.excite.core import design_configurations
+from rrrvib.excite.options import ExciteOptions
 from rrrvib.robot.params import TwinParams
 from rrrvib.validate.twin_kd3 import KD3_SCALES, kd3_curve, kd3_point
 
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
     print(f"k_d,3 scale at q = ({', '.join(f'{x:g}' for x in q)}), {args.config}:\n")
     print(_curve_table(kd3_curve(params, q, KD3_SCALES)))
     print(f"\nEvery configuration, nominal and k_d,3 x {args.factor:g}:\n")
-    print(_grid_table(params, design_configurations(cfg), args.factor))
+    print(_grid_table(params, design_configurations(ExciteOptions.from_config(cfg)), args.factor))
     return 0
 
 
