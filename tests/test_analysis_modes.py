@@ -65,16 +65,22 @@ def test_grid_resolves_the_half_power_band_of_a_mode():
     assert np.sum(np.abs(frequency_grid_hz(None, 0.05, 500.0, 200) - wd_hz) <= sigma_hz) <= 1
 
 
+LEAVES = ("errors", "nyquist_fractions")
+
+
 def test_analysis_imports_nothing_above_it():
+    for leaf in LEAVES:
+        src = (Path(__file__).resolve().parents[1] / "rrrvib" / f"{leaf}.py").read_text()
+        assert not any(isinstance(n, ast.ImportFrom) and n.level for n in ast.walk(ast.parse(src)))
     root = Path(__file__).resolve().parents[1] / "rrrvib" / "analysis"
     for path in root.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level:
-                # inside the package, or rrrvib.errors
-                assert node.level == 1 or (node.level == 2 and node.module == "errors"), \
+                # inside the package, or a leaf module of rrrvib (it imports nothing of rrrvib)
+                assert node.level == 1 or (node.level == 2 and node.module in LEAVES), \
                     (path.name, node.module)
             elif isinstance(node, (ast.Import, ast.ImportFrom)):
                 names = ([a.name for a in node.names] if isinstance(node, ast.Import)
                          else [node.module])
-                assert not any(n.startswith("rrrvib") and n != "rrrvib.errors"
+                assert not any(n.startswith("rrrvib") and n.split(".")[-1] not in LEAVES
                                for n in names), (path.name, names)

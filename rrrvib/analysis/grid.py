@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import control as ct
 
+from ..nyquist_fractions import GRID_TOP
 from .lti import is_discrete
 from .modes import pole_frequencies
 
@@ -14,7 +15,7 @@ __all__ = ["frequency_grid_hz"]
 def _top_hz(sys) -> float:
     """Just below Nyquist for a discrete ``sys``; else a decade above its fastest pole."""
     if sys is not None and is_discrete(sys):
-        return 0.4999 / sys.dt
+        return GRID_TOP / sys.dt
     poles = np.abs(sys.poles()) if sys is not None and sys.nstates else np.array([1.0])
     return 10.0 * max(np.max(poles), 1.0) / (2 * np.pi)
 
@@ -30,7 +31,7 @@ def frequency_grid_hz(systems=None, f_min_hz: float = 0.1, f_max_hz: float | Non
     f_min_hz : float
         Lowest log-spaced frequency [Hz].
     f_max_hz : float, optional
-        Highest frequency [Hz]. Default: the largest over ``systems`` of ``0.4999 / dt`` for a
+        Highest frequency [Hz]. Default: the largest over ``systems`` of ``GRID_TOP / dt`` for a
         discrete model, ten times its fastest pole (at least 1 rad/s) for a continuous one.
     n : int
         Number of log-spaced points.

@@ -13,9 +13,11 @@ import numpy as np
 from scipy.signal import butter, sosfilt
 
 from ..axes import AXES
+from ..nyquist_fractions import EXCITE_TOP
 from ..robot.params import TwinParams
 from ..sim.simulate import simulate_batch
 from .options import ExciteOptions
+
 
 def design_configurations(opts: ExciteOptions) -> np.ndarray:
     """Static configurations of the experiments, a grid over (q2, q3) at fixed q1.
@@ -32,11 +34,11 @@ def design_configurations(opts: ExciteOptions) -> np.ndarray:
 def band_limited_noise(rng: np.random.Generator, n: int, fs_hz: float, band_hz, rms: float):
     """Gaussian noise band-passed (4th-order Butterworth, ``band_hz``) and scaled to ``rms``.
 
-    The upper edge is clipped to 0.45 fs. The filter's start-up transient is generated and
-    discarded, so the returned ``n`` samples are stationary.
+    The upper edge is clipped to ``EXCITE_TOP`` (0.45) fs. The filter's start-up transient is
+    generated and discarded, so the returned ``n`` samples are stationary.
     """
     lo, hi = band_hz
-    hi = min(hi, 0.45 * fs_hz)
+    hi = min(hi, EXCITE_TOP * fs_hz)
     sos = butter(4, [lo, hi], btype="bandpass", fs=fs_hz, output="sos")
     n_pad = int(np.ceil(10 * fs_hz / lo))
     v = sosfilt(sos, rng.standard_normal(n + n_pad))[n_pad:]

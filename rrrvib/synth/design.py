@@ -23,6 +23,7 @@ from ..analysis.lti import count_unstable_poles, discretize_plant
 from ..analysis.margins import LoopMargins, loop_margins
 from ..analysis.modes import mode_of
 from ..analysis.nyquist import nyquist_stable
+from ..nyquist_fractions import PLOT_TOP, TUSTIN_BOUND_TOP
 from ..specs import Specs
 from .genplant import mixed_sensitivity_plant
 from .hinf import hinfsyn
@@ -212,7 +213,7 @@ def _weights(opts: SynthOptions, mode_hz, W_m, fs_hz, tustin=None):
                          opts.wu_high_hz, opts.wu_high_db,
                          order_low=opts.wu_order_low, order_high=opts.wu_order_high)
     # the RS check judges |W_m T| up to Nyquist: bound W_m where the discrete W_t acts
-    hi = 0.4995 if tustin is not None else 0.49
+    hi = TUSTIN_BOUND_TOP if tustin is not None else PLOT_TOP
     W_t = robustness_weight(W_m, opts.wt_scale, opts.wt_order,
                             band_hz=(1.0, hi * float(fs_hz)), tustin=tustin)
     return W_p, W_u, W_t

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.grid import frequency_grid_hz
+from ..nyquist_fractions import PLOT_TOP
 from ..plotting import decimated, figure, log_grid, save_png
 
 __all__ = ["loop_on_grid", "plot_open_loop", "plot_sensitivity"]
@@ -24,8 +25,8 @@ def _figure(nrows):
 
 def loop_on_grid(result, f_min_hz: float = 1.0):
     """``(f, L)``: the loop ``P C F`` of a design on the figures' grid (2000 log-spaced
-    frequencies from ``f_min_hz`` to 0.49 of the sample rate)."""
-    f = frequency_grid_hz(None, f_min_hz, 0.49 / result.dt, 2000)
+    frequencies from ``f_min_hz`` to ``PLOT_TOP`` of the sample rate)."""
+    f = frequency_grid_hz(None, f_min_hz, PLOT_TOP / result.dt, 2000)
     return f, np.asarray(result.loop()(np.exp(2j * np.pi * f * result.dt)), complex)
 
 
