@@ -5,9 +5,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
-import signal
 import sys
-import threading
 import warnings
 from pathlib import Path
 
@@ -16,6 +14,18 @@ from pathlib import Path
 # multi-threaded BLAS reduce in a thread-dependent order). Set before numpy is imported.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
+
+
+def _program() -> bool:
+    """Whether this process is the ``rrrvib`` program (not a caller importing the CLI)."""
+    return __name__ == "__main__" or Path(sys.argv[0]).name == "rrrvib"
+
+
+if _program():  # from the first moment: Ctrl-C or SIGTERM while the libraries import
+    from .io import interrupt as _interrupt
+
+    _interrupt.install(lambda: "rrrvib{}: error: interrupted; no output written".format(
+        f" {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else ""))
 
 import click  # noqa: E402
 
@@ -30,10 +40,12 @@ _FILE_SUFFIXES = (".h5", ".hdf5", ".toml", ".csv", ".mat", ".npy", ".npz", ".jso
 
 
 def _fail(stage: str, message: str) -> None:
+    from .io.background import settle
     from .io.byproducts import remove_created_dirs
 
     remove_created_dirs()  # a failed command leaves no empty figures/ or report/ behind
     click.echo(f"rrrvib {stage}: error: {message}", err=True)
+    settle()  # a read still running holds h5py's lock, which h5py's exit handler needs
     sys.exit(1)
 
 
@@ -63,39 +75,31 @@ def _message(exc: RrrvibError, kwargs: dict) -> str:
 
 
 @contextlib.contextmanager
-def _interrupt_guard():
-    """Ctrl-C handling for a stage: SIGINT raises KeyboardInterrupt as usual and also sets a
-    flag that :mod:`rrrvib.io.atomic` checks before renaming an output into place, so an
-    interrupt that Python swallows (raised inside a weakref callback or ``__del__``, which only
-    prints "Exception ignored") still aborts the write; such a swallowed interrupt is not
-    printed and is re-raised when the stage returns."""
-    from .io import atomic, byproducts
+def _interrupt_guard(stage: str):
+    """SIGINT and SIGTERM while a stage runs: temporaries and created empty directories removed,
+    one line, exit 1 at once, whatever thread is running (:mod:`rrrvib.io.interrupt`)."""
+    from .io import atomic, byproducts, interrupt
 
     atomic.reset_interrupt()
     byproducts.created_dirs.clear()
-    if threading.current_thread() is not threading.main_thread():
+
+    def message() -> str:
+        done = ", ".join(str(p) for p in atomic.committed)
+        return f"rrrvib {stage}: error: " + (f"interrupted after writing {done}" if done
+                                             else "interrupted; no output written")
+
+    with interrupt.interrupts_end_process(message):
         yield
-        return
 
-    def on_sigint(signum, frame):
-        atomic.note_interrupt()
-        raise KeyboardInterrupt
 
-    def unraisable(info, default=sys.unraisablehook):
-        if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
-            atomic.note_interrupt()
-            return
-        default(info)
+def _check_outputs(kwargs: dict) -> None:
+    """The main output of a command: not empty, not a device, FIFO or directory, and not one of
+    the command's inputs (even with --force), before the stage starts."""
+    from .io.atomic import check_output
 
-    old_handler = signal.signal(signal.SIGINT, on_sigint)
-    old_hook, sys.unraisablehook = sys.unraisablehook, unraisable
-    try:
-        yield
-        if atomic.interrupt_pending():
-            raise KeyboardInterrupt
-    finally:
-        signal.signal(signal.SIGINT, old_handler)
-        sys.unraisablehook = old_hook
+    if "output" in kwargs:
+        inputs = [kwargs[k] for k in _INPUTS + ("config_path",) if kwargs.get(k)]
+        check_output(kwargs["output"], kwargs.get("force", False), inputs)
 
 
 def stage_command(stage: str):
@@ -111,7 +115,8 @@ def stage_command(stage: str):
             if debug:
                 return fn(*args, **kwargs)
             try:
-                with warnings.catch_warnings(record=True) as caught, _interrupt_guard():
+                with warnings.catch_warnings(record=True) as caught, _interrupt_guard(stage):
+                    _check_outputs(kwargs)
                     result = fn(*args, **kwargs)
                 shown = set()
                 for w in caught:

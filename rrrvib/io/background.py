@@ -8,7 +8,14 @@ command alive.
 from __future__ import annotations
 
 import threading
-from concurrent.futures import Future
+import weakref
+from concurrent.futures import Future, wait
+
+#: work started and perhaps still running (see :func:`settle`)
+_started: weakref.WeakSet = weakref.WeakSet()
+
+#: how long a failing command waits for background work before it exits [s]
+SETTLE_S = 30.0
 
 
 def in_background(fn, *args, name: str = "rrrvib-background") -> Future:
@@ -21,5 +28,12 @@ def in_background(fn, *args, name: str = "rrrvib-background") -> Future:
         except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
             fut.set_exception(exc)
 
+    _started.add(fut)
     threading.Thread(target=work, name=name, daemon=True).start()
     return fut
+
+
+def settle(timeout_s: float = SETTLE_S) -> None:
+    """Wait (at most ``timeout_s``) for background work still running: an HDF5 read left
+    running holds h5py's lock, and h5py's exit handler would wait for it forever."""
+    wait([f for f in list(_started) if not f.done()], timeout=timeout_s)
