@@ -12,6 +12,8 @@ import tomllib
 from pathlib import Path
 
 from .errors import ConfigError
+from .io import budget
+from .io.regular import read_small_text
 
 SECTIONS = ("robot", "controller", "sensor", "excite", "identify", "synth", "validate")
 
@@ -22,7 +24,7 @@ def parse_config(text: str, source: str = "<config>") -> dict:
         cfg = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-    unknown = sorted(set(cfg) - set(SECTIONS) - {"seed"})
+    unknown = sorted(set(cfg) - set(SECTIONS) - {"seed", budget.KEY})
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s): {', '.join(unknown)}")
     for name in SECTIONS:
@@ -33,6 +35,7 @@ def parse_config(text: str, source: str = "<config>") -> dict:
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"{source}: seed must be a non-negative integer, got {seed!r}")
     cfg["seed"] = seed
+    budget.memory_limit_gb(cfg, source)
     return cfg
 
 
@@ -40,7 +43,7 @@ def load_config(path: str | Path) -> tuple[dict, str]:
     """Read and parse a configuration file; return ``(cfg, text)``."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path, "configuration", ConfigError)
     except FileNotFoundError:
         raise ConfigError(f"{path}: configuration file not found") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -3,16 +3,23 @@
 from __future__ import annotations
 
 from ..errors import ConfigError
+from ..io import budget
 from ..io.artifact import write_artifact
 from ..io.atomic import check_output
 from ..io.excite_file import STAGE, excite_tree
+
+
+#: memory of one sample of one record while it is simulated and stored: 3 force, 3
+#: acceleration, 3 encoder, 3 + 3 estimated rates, twice (result and the file being written)
+EXCITE_BYTES_PER_SAMPLE = 15 * 8 * 2
 
 
 def check_excite_config(cfg: dict) -> None:
     """Refuse an ``[excite]`` / twin configuration before any simulation runs.
 
     Raises :class:`ConfigError` for invalid values (also ones of the wrong type, e.g. a string
-    where an angle is expected) and for records shorter than the importer's minimum.
+    where an angle is expected), for records shorter than the importer's minimum and for
+    records that would not fit the memory budget (:mod:`rrrvib.io.budget`).
     """
     from ..robot.params import TwinParams
     from .core import excite_options
@@ -25,10 +32,14 @@ def check_excite_config(cfg: dict) -> None:
         raise
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"[excite]: invalid value: {str(exc).splitlines()[0]}") from None
-    n = int(round(opt["duration_s"] * fs))
-    if n < MIN_SAMPLES:
+    n_float = opt["duration_s"] * fs
+    if n_float < MIN_SAMPLES:
+        n = int(round(n_float))
         raise ConfigError(f"[excite] duration_s = {opt['duration_s']:g} s gives records of {n} "
                           f"samples at {fs:g} Hz, too short (need >= {MIN_SAMPLES})")
+    n_records = len(opt["q2_grid_rad"]) * len(opt["q3_grid_rad"]) * len(opt["axes"])
+    budget.check_memory(n_records * (n_float + opt["warmup_s"] * fs) * EXCITE_BYTES_PER_SAMPLE,
+                        cfg, "[excite] duration_s, warmup_s or the configuration grid")
 
 
 def run_excite(cfg: dict, config_text: str, output, *, force: bool = False, progress=None):
@@ -49,9 +60,10 @@ def run_import(manifest, config_text: str, seed: int, output, *, force: bool = F
     from .importer import import_manifest
     from ..config import parse_config
 
-    parse_config(config_text, "--config")
-    check_output(output, force)
-    result = import_manifest(manifest)
+    cfg = parse_config(config_text, "--config")
+    check_output(output, force, [manifest])
+    result = import_manifest(manifest, limit_bytes=budget.memory_limit_gb(cfg) * budget.GB)
     inputs = {"manifest": Path(manifest)}
-    return write_artifact(output, STAGE, excite_tree(result, "import"), config_text=config_text,
+from ..io import budget
+from ..io.artifact import write_artifact
                           seed=seed, inputs=inputs, force=force)

@@ -15,8 +15,11 @@ import h5py
 import numpy as np
 
 from ..axes import AXES
-from ..errors import DataFormatError, OutputError
-from .atomic import atomic_path
+from ..errors import DataFormatError
+from . import budget
+from .atomic import atomic_path, write_failure
+from .budget import GB
+from .regular import check_regular
 from .provenance import (FORMAT_VERSION, check_unchanged, check_upstream, file_snapshot,
                          prefetch_sha256, prefetch_upstream, provenance_attrs)
 from .schema import SCHEMAS, Field, Unloaded
@@ -113,15 +116,15 @@ def write_artifact(path, stage: str, data: dict, *, config_text: str, seed: int,
     paths = {k: Path(v.path if isinstance(v, Artifact) else v) for k, v in inputs.items()}
     snapshots = {k: v.snapshot for k, v in inputs.items() if isinstance(v, Artifact)}
     attrs = provenance_attrs(stage, config_text, seed, paths, snapshots)
-    with atomic_path(path, force) as tmp:
+    with atomic_path(path, force, inputs=list(paths.values())) as tmp:
         failed = None
         try:
             with h5py.File(tmp, "w", libver="latest") as fh:  # metadata checksums
                 for name, val in attrs.items():
                     fh.attrs[name] = val
                 _write_tree(fh, data)
-        except OSError as exc:  # disk full, quota, I/O error: the old output stays
-            failed = OutputError(f"{path}: cannot write: {str(exc).splitlines()[0]}")
+        except (OSError, RuntimeError) as exc:  # disk full, quota, I/O error: the old output
+            failed = write_failure(path, exc)   # stays (h5py's flush and close raise RuntimeError)
         # copied datasets come from the input as it was read (and an input removed under a
         # file-to-file copy is reported as such, not as a write error)
         for name, p in paths.items():
@@ -135,21 +138,78 @@ def _wanted(name: str, only) -> bool:
     return only is None or any(name == k or name.startswith(k + "/") for k in only)
 
 
-def _read_tree(group: h5py.Group, only=None) -> dict:
+#: largest expansion of a dataset's stored bytes (deflate's limit is about 1032:1)
+_MAX_EXPANSION = 1100
+#: slack for small datasets whose header and fill value outweigh their data [bytes]
+_EXPANSION_SLACK_BYTES = 1 << 20
+#: deepest group nesting read (rrrvib writes at most 4 levels)
+_MAX_DEPTH = 16
+
+
+@dataclass
+class _Walk:
+    """What a read has met so far: object addresses (a hard link back to a group makes a
+    cycle), the bytes loaded against ``limit_bytes``."""
+
+    limit_bytes: float
+    seen: set = field(default_factory=set)
+    loaded_bytes: int = 0
+
+
+def _check_link(group: h5py.Group, key: str, name: str) -> None:
+    link = group.get(key, getlink=True)
+    if isinstance(link, h5py.ExternalLink):
+        raise DataFormatError(f"'{name}' is an external link to {link.filename}:{link.path}; "
+                              "inputs must hold their data (its hash would not cover it)")
+    if isinstance(link, h5py.SoftLink):
+        raise DataFormatError(f"'{name}' is a soft link to {link.path}; rrrvib files hold "
+                              "no links")
+    if not isinstance(link, h5py.HardLink):
+        raise DataFormatError(f"'{name}' is a {type(link).__name__}; rrrvib files hold no links")
+
+
+def _check_declared(item: h5py.Dataset, name: str, walk: _Walk, load: bool) -> None:
+    """A dataset's declared size is bounded by what the file stores of it and by the budget."""
+    stored = item.id.get_storage_size()
+    if item.nbytes > _MAX_EXPANSION * stored + _EXPANSION_SLACK_BYTES:
+        raise DataFormatError(f"dataset '{name}' declares {item.shape} {item.dtype} "
+                              f"({item.nbytes} bytes) but the file stores {stored} bytes of it")
+    if load:
+        walk.loaded_bytes += item.nbytes
+        if walk.loaded_bytes > walk.limit_bytes:
+            raise DataFormatError(f"loading '{name}' needs {walk.loaded_bytes / GB:.3g} GB, "
+                                  f"limit {walk.limit_bytes / GB:g} GB ({budget.KEY})")
+
+
+def _read_tree(group: h5py.Group, only=None, walk: _Walk | None = None, depth: int = 0) -> dict:
+    walk = walk or _Walk(budget.DEFAULT_LIMIT_GB * GB)
+    if depth > _MAX_DEPTH:
+        raise DataFormatError(f"group '{group.name}' is nested deeper than {_MAX_DEPTH} levels")
     out: dict = {"@attrs": {k: _attr(v) for k, v in group.attrs.items()}}
     for key in group:
-        item = group.get(key)
         name = f"{group.name.rstrip('/')}/{key}"
+        _check_link(group, key, name)
+        item = group.get(key)
         if item is None:  # a damaged or dangling link
             raise DataFormatError(f"object '{name}' cannot be opened")
+        addr = h5py.h5o.get_info(item.id).addr
+        if addr in walk.seen or addr == h5py.h5o.get_info(group.file["/"].id).addr:
+            raise DataFormatError(f"object '{name}' is linked more than once (a hard-link "
+                                  "cycle or a shared object); rrrvib files hold each once")
+        walk.seen.add(addr)
         if isinstance(item, h5py.Group):
-            out[key] = _read_tree(item, only)
+            out[key] = _read_tree(item, only, walk, depth + 1)
+        elif not isinstance(item, h5py.Dataset):
+            raise DataFormatError(f"object '{name}' is a {type(item).__name__}, not a dataset")
         elif item.dtype.kind == "O" or h5py.check_string_dtype(item.dtype) is not None:
+            _check_declared(item, name, walk, True)
             val = item.asstr()[()]
             out[key] = val if isinstance(val, str) else np.asarray(val, dtype=str)
         elif item.nbytes >= _ALWAYS_LOAD_BYTES and not _wanted(name.lstrip("/"), only):
+            _check_declared(item, name, walk, False)
             out[key] = Unloaded(tuple(item.shape), item.dtype)
         else:
+            _check_declared(item, name, walk, True)
             out[key] = item[()]
     return out
 
@@ -178,10 +238,12 @@ def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None)
     the file and the field on any problem.
     """
     path = Path(path)
-    if not path.exists():
-        raise DataFormatError(f"{path}: file not found")
-    if path.is_dir():
-        raise DataFormatError(f"{path}: is a directory, expected an HDF5 file")
+    try:
+        check_regular(path, "input")
+    except FileNotFoundError:
+        raise DataFormatError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read: {exc.strerror or exc}") from None
     snapshot = file_snapshot(path)
     try:
         if not h5py.is_hdf5(path):
