@@ -62,7 +62,7 @@ def _message(exc: RrrvibError, kwargs: dict) -> str:
     """The one line shown for ``exc``: its first line, prefixed with the file it is about when
     the message does not name one (e.g. ``configuration 2 axis y: no excitation``)."""
     text = str(exc).splitlines()[0] if str(exc).strip() else type(exc).__name__
-    if _names_a_file(text, kwargs):
+    if _names_a_file(text, kwargs) or text.startswith("-o "):
         return text
     inputs = [kwargs[k] for k in _INPUTS if kwargs.get(k)]
     if isinstance(exc, ConfigError) and kwargs.get("config_path"):
@@ -341,7 +341,7 @@ def run(config_path, run_dir):
 def raise_failed():
     from .errors import RrrvibError
 
-    raise RrrvibError("requirements not met (see the table above and summary.json)")
+    raise RrrvibError("requirements not met (see the table above); nothing written")
 
 
 if __name__ == "__main__":  # pragma: no cover

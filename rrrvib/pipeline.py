@@ -88,8 +88,6 @@ def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
             else:
                 passed = run_validate(read_synth(run_dir / "synth.h5"), cfg, text, out,
                                       force=True, report=True, progress=progress)
-                if not passed:  # as make's .DELETE_ON_ERROR: the next run validates again
-                    out.unlink(missing_ok=True)
         except RrrvibError as exc:  # name the stage and its input in the one-line message
             src = run_dir / STAGES[stage][1] if STAGES[stage][1] else Path(config_path)
             if exc.args and str(src) not in str(exc.args[0]):

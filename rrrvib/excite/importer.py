@@ -17,6 +17,7 @@ optionally ``t`` [s] and encoder angles ``q1``, ``q2``, ``q3`` [rad].
 from __future__ import annotations
 
 import csv
+import os
 import tomllib
 from pathlib import Path
 
@@ -24,6 +25,9 @@ import numpy as np
 
 from ..axes import AXES
 from ..errors import DataFormatError
+from ..io import budget
+from ..io.budget import GB
+from ..io.regular import check_regular, read_small_text
 
 ACCEL = ("accel_x", "accel_y", "accel_z")
 FORCE = ("force_x", "force_y", "force_z")
@@ -34,24 +38,96 @@ ENCODER = ("q1", "q2", "q3")
 MIN_SAMPLES = 256
 
 
-def read_columns(path: Path, columns: list[str] | None = None) -> dict[str, np.ndarray]:
-    """Read a record file into named columns (arrays as stored; see :func:`record_arrays`)."""
+#: memory a CSV's text takes once parsed, per byte of file (Python strings in lists)
+_CSV_BYTES_PER_BYTE = 40
+#: largest expansion of zlib-compressed data (deflate's limit is about 1032:1)
+_ZLIB_MAX_RATIO = 1100
+
+
+def _check_size(path: Path, need_bytes: float, limit_bytes: float, what: str) -> None:
+    if need_bytes > limit_bytes:
+        raise DataFormatError(f"{path}: {what} needs {need_bytes / GB:.3g} GB, limit "
+                              f"{limit_bytes / GB:g} GB ({budget.KEY})")
+
+
+def _npy_header(fh, path: Path, name: str) -> tuple[tuple, np.dtype]:
+    """Shape and dtype a ``.npy`` stream declares (read before anything is allocated)."""
+    from numpy.lib import format as npy
+
+    try:
+        version = npy.read_magic(fh)
+        shape, _, dtype = (npy.read_array_header_1_0(fh) if version == (1, 0)
+                           else npy.read_array_header_2_0(fh))
+    except ValueError as exc:
+        raise DataFormatError(f"{path}: {name}: not a .npy array: {exc}") from None
+    return shape, dtype
+
+
+def _check_npy(path: Path, limit_bytes: float) -> None:
+    """A ``.npy`` file declares no more data than it holds, and that fits the budget."""
+    with open(path, "rb") as fh:
+        shape, dtype = _npy_header(fh, path, path.name)
+        stored = os.fstat(fh.fileno()).st_size - fh.tell()
+    declared = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    if declared > stored:
+        raise DataFormatError(f"{path}: declares a {shape} {dtype} array ({declared} bytes) "
+                              f"but holds {stored} bytes")
+    _check_size(path, declared, limit_bytes, "the record")
+
+
+def _check_npz(path: Path, limit_bytes: float) -> None:
+    """The arrays of a ``.npz`` archive, from its zip directory and each member's ``.npy``
+    header, before any is decompressed: each declares no more than its member holds, and
+    together they fit the budget (a zip bomb is refused here)."""
+    import zipfile
+
+    total = 0
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            total += info.file_size
+            _check_size(path, total, limit_bytes, "the archive, decompressed,")
+            if not info.filename.endswith(".npy"):
+                continue
+            with zf.open(info) as fh:
+                shape, dtype = _npy_header(fh, path, info.filename)
+            declared = int(np.prod(shape, dtype=object)) * dtype.itemsize
+            if declared > info.file_size:
+                raise DataFormatError(f"{path}: {info.filename} declares a {shape} {dtype} "
+                                      f"array ({declared} bytes) but holds {info.file_size}")
+
+
+def read_columns(path: Path, columns: list[str] | None = None, *,
+                 limit_bytes: float = budget.DEFAULT_LIMIT_GB * GB) -> dict[str, np.ndarray]:
+    """Read a record file into named columns (arrays as stored; see :func:`record_arrays`).
+
+    Only a regular file is read, and only when what it declares (the arrays of a ``.npy`` or
+    ``.npz``, the text of a ``.csv``, at most deflate's expansion of a ``.mat``) fits
+    ``limit_bytes``.
+    """
     suffix = path.suffix.lower()
-    if not path.is_file():
-        raise DataFormatError(f"{path}: file not found")
+    try:
+        size = check_regular(path, "record file").st_size
+    except FileNotFoundError:
+        raise DataFormatError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if suffix not in (".csv", ".mat", ".npz", ".npy"):
         raise DataFormatError(f"{path}: unsupported file type '{suffix}' (use .csv, .mat, .npy or .npz)")
     try:
         if suffix == ".csv":
+            _check_size(path, size * _CSV_BYTES_PER_BYTE, limit_bytes, "the CSV, parsed,")
             return _read_csv(path)
         if suffix == ".mat":
             from scipy.io import loadmat
 
+            _check_size(path, size * _ZLIB_MAX_RATIO, limit_bytes, "the .mat file, at most,")
             raw = loadmat(path, squeeze_me=True)
             return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
         if suffix == ".npz":
+            _check_npz(path, limit_bytes)
             with np.load(path, allow_pickle=False) as raw:
                 return {k: np.asarray(raw[k]) for k in raw.files}
+        _check_npy(path, limit_bytes)
         arr = np.load(path, allow_pickle=False)
         if not isinstance(arr, np.ndarray) or arr.ndim != 2:
             raise DataFormatError(f"{path}: .npy record must be 2-D (samples x columns), got "
@@ -87,6 +163,13 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     if not rows:
         raise DataFormatError(f"{path}: empty CSV")
     header = [h.strip() for h in rows[0]]
+    if header and header[0].startswith("\ufeff"):  # a byte-order mark (spreadsheet exports)
+        header[0] = header[0][1:].strip()
+    seen = set()
+    for name in header:
+        if name in seen:
+            raise DataFormatError(f"{path}: column {name!r} appears twice in the header")
+        seen.add(name)
     body = [r for r in rows[1:] if r and any(c.strip() for c in r)]
     for lineno, row in enumerate(body, start=2):
         if len(row) != len(header):
@@ -143,11 +226,15 @@ def record_arrays(path: Path, cols: dict[str, np.ndarray], axis: str, fs_hz: flo
     return float(fs_hz), force, accel, enc
 
 
-def import_manifest(manifest_path) -> dict:
-    """Read a manifest and its records into the excitation result dict of :mod:`rrrvib.excite`."""
+def import_manifest(manifest_path, *, limit_bytes: float = budget.DEFAULT_LIMIT_GB * GB) -> dict:
+    """Read a manifest and its records into the excitation result dict of :mod:`rrrvib.excite`.
+
+    The result's ``"files"`` lists the record files read (resolved paths, in manifest order),
+    whose hashes the output records. Each record file must fit ``limit_bytes``.
+    """
     manifest_path = Path(manifest_path)
     try:
-        spec = tomllib.loads(manifest_path.read_text(encoding="utf-8"))
+        spec = tomllib.loads(read_small_text(manifest_path, "manifest"))
     except FileNotFoundError:
         raise DataFormatError(f"{manifest_path}: manifest not found") from None
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
@@ -161,6 +248,7 @@ def import_manifest(manifest_path) -> dict:
         raise DataFormatError(f"{manifest_path}: fs_hz must be a positive number")
     table: dict[tuple, dict[str, tuple]] = {}
     fs_seen: set[float] = set()
+    files: list[Path] = []
     for i, rec in enumerate(records):
         where = f"{manifest_path}: record {i + 1}"
         if not isinstance(rec, dict):
@@ -177,8 +265,13 @@ def import_manifest(manifest_path) -> dict:
             raise DataFormatError(f"{where}: missing 'file'")
         if not isinstance(rec["file"], str) or not rec["file"]:
             raise DataFormatError(f"{where}: 'file' must be a file name")
-        path = (manifest_path.parent / rec["file"]).resolve()
-        cols = read_columns(path, rec.get("columns"))
+        try:
+            path = (manifest_path.parent / rec["file"]).resolve()
+        except (OSError, RuntimeError) as exc:  # a symlink loop
+            raise DataFormatError(f"{where}: file {rec['file']!r} cannot be resolved: "
+                                  f"{getattr(exc, 'strerror', None) or exc}") from None
+        files.append(path)
+        cols = read_columns(path, rec.get("columns"), limit_bytes=limit_bytes)
         fs, force, accel, enc = record_arrays(path, cols, axis, fs_cfg)
         fs_seen.add(round(fs, 6))
         key = tuple(float(v) for v in q)
@@ -207,4 +300,5 @@ def import_manifest(manifest_path) -> dict:
         "force_3_n": stack(1),
         "accel_3_m_s2": stack(2),
         "encoder_rad": stack(3) if has_enc else None,
+        "files": files,
     }

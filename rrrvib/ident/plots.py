@@ -28,6 +28,12 @@ def write_identify_figures(res: dict, out_dir) -> list[Path]:
     return save_figures(render_identify_figures(res), out_dir)
 
 
+def figure_names(axes) -> list[str]:
+    """The files :func:`render_identify_figures` draws for force axes ``axes``."""
+    return (["fig08_filter.png"] + [f"fig09_frf_{a}.png" for a in axes]
+            + [f"coherence_{a}.png" for a in axes])
+
+
 def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     """The identify figures as ``(file name, PNG bytes)``, in memory: no file is touched, so
     they can be drawn while the stage's main file is being written."""

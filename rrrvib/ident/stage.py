@@ -8,7 +8,7 @@ from pathlib import Path
 from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
 from ..io.background import in_background
-from ..io.byproducts import by_product, prepare_dir
+from ..io.byproducts import by_product, check_by_products, prepare_dir
 from ..io.excite_file import excitation_arrays
 from ..io.ident_file import ident_tree
 from ..io.inputs import read_stage_input
@@ -25,9 +25,13 @@ def read_input(path) -> Artifact:
 def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
                  plots: bool = True) -> Path:
     """Identify the excitation dataset ``art`` and write the identify artifact ``output``."""
-    check_output(output, force)
+    check_output(output, force, [art.path])
     fig_dir = Path(output).parent / "figures"
     if plots:  # a figures path that cannot be a directory fails now, not after the write
+        from .plots import figure_names
+
+        axes = [str(a) for a in np.atleast_1d(art.get("excite/axes"))]
+        check_by_products([fig_dir / n for n in figure_names(axes)], force, [art.path])
         prepare_dir(fig_dir, "figures")
     data = excitation_arrays(art)
     res = identify(data, cfg)

@@ -98,7 +98,7 @@ def check_output(path: str | Path, force: bool, inputs=()) -> Path:
     where no file can be created.
     """
     if not str(path).strip():
-        raise OutputError("output file name is empty")
+        raise OutputError("-o '': the output file name is empty")
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     try:
@@ -180,7 +180,10 @@ def atomic_path(path: str | Path, force: bool = False, inputs=()):
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make outputs private
     try:
-        yield Path(tmp)
+        try:
+            yield Path(tmp)
+        except OSError as exc:  # writing the temporary failed (full disk, quota, I/O error)
+            raise write_failure(path, exc) from None
         _checkpoint()
         try:
             with open(tmp, "rb") as fh:

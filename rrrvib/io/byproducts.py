@@ -1,9 +1,10 @@
 """Files a stage writes beside its HDF5 output: figures, exports, reports, summaries.
 
 Each is written atomically (a temporary file in the same directory, then a rename), so a
-reader never sees a truncated figure or export. Their directory is prepared before the stage
-computes anything; a by-product that fails after the stage's main file is complete is reported
-as a warning, not as a failure of the stage.
+reader never sees a truncated figure or export. They follow the main output's rule: checked
+(:func:`check_by_products`) and their directory prepared before the stage computes anything,
+replaced only with ``--force``. A by-product that fails after the stage's main file is
+complete is reported as a warning, not as a failure of the stage.
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ import warnings
 from pathlib import Path
 
 from ..errors import OutputError, RrrvibError
-from .atomic import atomic_path
+from .atomic import atomic_path, check_output
 
-__all__ = ["prepare_dir", "remove_created_dirs", "by_product", "write_text", "write_json",
-           "save_figure"]
+__all__ = ["prepare_dir", "remove_created_dirs", "check_by_products", "by_product",
+           "write_text", "write_json", "save_figure"]
 
 
 #: directories :func:`prepare_dir` created in this command (removed again, if still empty,
@@ -44,6 +45,15 @@ def remove_created_dirs() -> None:
     while created_dirs:
         with contextlib.suppress(OSError):
             created_dirs.pop().rmdir()
+
+
+def check_by_products(paths, force: bool, inputs=()) -> None:
+    """Refuse, before the stage computes, by-products it could not write or must not replace:
+    the same rule as for the main output (:func:`~rrrvib.io.atomic.check_output`): an
+    existing one only with ``force``, never a directory, device or FIFO, never an input."""
+    for path in paths:
+        if Path(path).parent.is_dir():  # a directory still to be made holds nothing to replace
+            check_output(path, force, inputs)
 
 
 @contextlib.contextmanager

@@ -11,7 +11,7 @@ from ..errors import ConfigError, DataFormatError, RrrvibError
 from ..io.artifact import Artifact, root_attrs, write_artifact
 from ..io.atomic import check_output
 from ..io.inputs import read_stage_input
-from ..io.byproducts import by_product, prepare_dir
+from ..io.byproducts import by_product, check_by_products, prepare_dir
 from ..io.ident_file import IdentResult, identification
 from ..io.jsonsafe import json_safe
 from ..io.provenance import file_sha256, recorded_inputs
@@ -64,9 +64,12 @@ def design_axes(ident: IdentResult, cfg: dict) -> dict:
 def run_synth(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
               exports: bool = True, plots: bool = True) -> Path:
     """Design, verify and write the compensators; export .mat / SOS JSON next to ``output``."""
-    check_output(output, force)
+    check_output(output, force, [art.path])
     out = Path(output)
     fig_dir = out.parent / "figures"
+    axes = synth_axes(cfg)[0]
+    check_by_products(_export_paths(out, axes) * exports + _plot_paths(fig_dir, axes) * plots,
+                      force, [art.path])
     if plots:  # a figures path that cannot be a directory fails now, not after the design
         prepare_dir(fig_dir, "figures")
     ident = identification(art)
@@ -96,8 +99,21 @@ def _exports(designs: dict, out: Path, provenance: dict) -> None:
     for axis, d in designs.items():
         prov = dict(provenance, verified=True,
                     verification_json=json.dumps(json_safe(d.verification), sort_keys=True))
-        export_mat(d, out.with_name(f"{out.stem}_{axis}.mat"), prov)
-        export_sos_json(d, out.with_name(f"{out.stem}_{axis}_sos.json"), prov)
+        mat, sos = _export_paths(out, [axis])
+        export_mat(d, mat, prov)
+        export_sos_json(d, sos, prov)
+
+
+def _export_paths(out: Path, axes) -> list[Path]:
+    """The MATLAB and SOS JSON exports of ``axes`` beside the synth output ``out``."""
+    return [p for axis in axes for p in (out.with_name(f"{out.stem}_{axis}.mat"),
+                                         out.with_name(f"{out.stem}_{axis}_sos.json"))]
+
+
+def _plot_paths(fig_dir: Path, axes) -> list[Path]:
+    """The open-loop and sensitivity figures of ``axes`` in ``fig_dir``."""
+    return [p for axis in axes for p in (fig_dir / f"fig10_open_loop_{axis}.png",
+                                         fig_dir / f"fig11_sensitivity_{axis}.png")]
 
 
 def _plots(designs: dict, fig_dir: Path) -> None:
@@ -105,5 +121,6 @@ def _plots(designs: dict, fig_dir: Path) -> None:
 
     for axis, d in designs.items():
         loop = loop_on_grid(d)
-        plot_open_loop(d, fig_dir / f"fig10_open_loop_{axis}.png", loop=loop)
-        plot_sensitivity(d, fig_dir / f"fig11_sensitivity_{axis}.png", loop=loop)
+        open_loop, sensitivity = _plot_paths(fig_dir, [axis])
+        plot_open_loop(d, open_loop, loop=loop)
+        plot_sensitivity(d, sensitivity, loop=loop)

@@ -381,6 +381,12 @@ def _html_table(summary):
     return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
 
 
+def report_paths(out_dir) -> list[Path]:
+    """Every file :func:`write_report` may write under ``out_dir/report``."""
+    rep = Path(out_dir) / "report"
+    return [rep / "index.html"] + [rep / f"{stem}.png" for stem in FIGURES]
+
+
 def write_report(result: dict, out_dir, provenance: dict) -> Path:
     """Write the figures and ``report/index.html`` of a validation run.
 
