@@ -1,7 +1,8 @@
 """Configuration: a TOML file, kept verbatim in every output it produces.
 
-The parsed configuration is a plain ``dict`` whose top-level keys are ``seed`` and one table per
-part of the pipeline (``robot``, ``controller``, ``sensor``, ``excite``, ``identify``, ``synth``,
+The parsed configuration is a plain ``dict`` whose top-level keys are ``seed``,
+``memory_limit_gb`` (the memory budget, :mod:`rrrvib.io.budget`) and one table per part of the
+pipeline (``robot``, ``controller``, ``sensor``, ``excite``, ``identify``, ``synth``,
 ``validate``). Each part reads its own table and rejects unknown keys.
 """
 

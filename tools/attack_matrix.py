@@ -148,14 +148,14 @@ def setup_targets(work: Path, synth: Path | None) -> list[Target]:
     cfg.write_text("[identify]\nf_max_hz = 300.0\n")
     targets.append(Target("identify", di, ["identify", "excite.h5", "-o", di / "out.h5",
                                            "--force"], di / "out.h5", "identify",
-                          b"old output, not HDF5\n", 8.0))
+                          b"old output, not HDF5\n", 5.0))
     if synth is not None:
         dv = work / "validate"
         dv.mkdir()
         shutil.copy(synth, dv / "synth.h5")
         targets.append(Target("validate", dv, ["validate", "synth.h5", "-o", dv / "out.h5",
                                                "--force"], dv / "out.h5", "validate",
-                              b"old validate output\n", 6.0))
+                              b"old validate output\n", 4.0))
     return targets
 
 
@@ -312,6 +312,9 @@ def main(argv=None) -> int:
     ap.add_argument("--excite", type=Path, default=None,
                     help="an excite.h5 for the HDF5 bombs (default: the import made here)")
     ap.add_argument("--max-rss-mb", type=float, default=1024.0)
+    ap.add_argument("--targets", default="import,identify,validate",
+                    help="commands to signal (comma-separated)")
+    ap.add_argument("--no-bombs", action="store_true", help="skip the resource bombs")
     ap.add_argument("--seed", type=int, default=20261216)
     ap.add_argument("--out", type=Path, default=None, help="write the full results as JSON")
     args = ap.parse_args(argv)
@@ -319,16 +322,18 @@ def main(argv=None) -> int:
     synth = args.synth if args.synth and args.synth.is_file() else None
     with tempfile.TemporaryDirectory(prefix="rrrvib-attack-") as tmp:
         work = Path(tmp)
-        targets = setup_targets(work, synth)
+        targets = [t for t in setup_targets(work, synth if "validate" in args.targets else None)
+                   if t.name in args.targets.split(",")]
         trials = []
         plan = ([signal.SIGKILL] * args.kills
                 + [rnd.choice([signal.SIGINT, signal.SIGTERM]) for _ in range(args.interrupts)])
         rnd.shuffle(plan)
         for sig in plan:
             target = rnd.choice(targets)
-            trials.append(attack(target, sig, rnd.uniform(0.05, target.duration_s)))
+            trials.append(attack(target, sig, rnd.uniform(0.05, 1.2 * target.duration_s)))
         excite = args.excite or targets[0].d / "new.h5"
-        bomb_results = run_bombs(bombs(work, excite, synth), args.max_rss_mb)
+        bomb_results = ([] if args.no_bombs
+                        else run_bombs(bombs(work, excite, synth), args.max_rss_mb))
     kills = [t for t in trials if t["signal"] == "SIGKILL"]
     ints = [t for t in trials if t["signal"] != "SIGKILL"]
     summary = {
