@@ -4,15 +4,12 @@ before the fix it guards."""
 
 from __future__ import annotations
 
-import errno
 import hashlib
-import json
 import os
 import resource
 import signal
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import h5py
@@ -26,6 +23,8 @@ from rrrvib.excite.importer import import_manifest, read_columns
 from rrrvib.io import atomic, budget
 from rrrvib.io.artifact import read_artifact, write_artifact
 from rrrvib.io.provenance import recorded_inputs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 
 PY = sys.executable
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
@@ -269,16 +268,11 @@ def test_declared_but_never_written_datasets(excite_file):
     ("soft", "'/excite/extra' is a soft link to /excite/fs_hz"),
 ])
 def test_links_are_refused(excite_file, kind, message):
-    def link(fh):
-        if kind == "cycle":
-            fh["excite/back"] = fh["/"]
-        elif kind == "external":
-            fh["excite/extra"] = h5py.ExternalLink("elsewhere.h5", "/data")
-        else:
-            fh["excite/extra"] = h5py.SoftLink("/excite/fs_hz")
-    _rewrite(excite_file, link)
+    from attack_matrix import _link
+
+    _link(excite_file.parent / "l.h5", excite_file, kind)
     with pytest.raises(DataFormatError) as exc:
-        read_artifact(excite_file, "excite")
+        read_artifact(excite_file.parent / "l.h5", "excite")
     assert message in str(exc.value)
 
 
@@ -292,14 +286,9 @@ def test_npz_zip_bomb_refused_from_its_directory(tmp_path):
 
 
 def test_npz_member_declaring_more_than_it_holds(tmp_path):
-    from numpy.lib import format as npy
-    import io
+    from attack_matrix import _npy_lie
 
-    buf = io.BytesIO()
-    npy.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False,
-                                     "shape": (10_000_000_000,)})
-    with zipfile.ZipFile(tmp_path / "l.npz", "w") as zf:
-        zf.writestr("force_y.npy", buf.getvalue() + b"\0" * 64)
+    _npy_lie(tmp_path / "l.npz")
     with pytest.raises(DataFormatError, match=r"force_y\.npy declares a \(10000000000,\) float64"):
         read_columns(tmp_path / "l.npz")
 

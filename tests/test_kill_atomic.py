@@ -23,29 +23,15 @@ import pytest
 from rrrvib.errors import RrrvibError
 from rrrvib.io.excite_file import read_excite
 
-N_SAMPLES = 60_000
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from attack_matrix import N_SAMPLES, _manifest  # noqa: E402  (4 records of 60 000 samples)
+
 KILL_TRIALS = 24
 PY = sys.executable
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
 
 #: outcome of each kill trial, printed by the test for docs/errors.md
 OUTCOMES: dict[str, int] = {}
-
-
-def _manifest(d: Path, seed: int) -> Path:
-    rng = np.random.default_rng(seed)
-    lines = ["fs_hz = 1000.0"]
-    for ic, q3 in enumerate([-1.2, -0.6]):
-        for ax in "yz":
-            cols = {f"force_{ax}": rng.normal(size=N_SAMPLES)}
-            for c in ("accel_x", "accel_y", "accel_z"):
-                cols[c] = rng.normal(size=N_SAMPLES)
-            name = f"r{seed}_{ic}{ax}.npz"
-            np.savez(d / name, **cols)
-            lines += ["[[record]]", f'file = "{name}"', f'axis = "{ax}"', f"q_rad = [0.0, 0.6, {q3}]"]
-    m = d / f"manifest{seed}.toml"
-    m.write_text("\n".join(lines) + "\n")
-    return m
 
 
 def _import(manifest: Path, out: Path, *extra) -> subprocess.Popen:

@@ -64,10 +64,7 @@ def run_cli(args, cwd: Path, signal_at_s: float | None = None, sig=None, timeout
     if sig is not None:
         time.sleep(signal_at_s)
         t_sig = time.monotonic()
-        try:
-            proc.send_signal(sig)
-        except ProcessLookupError:
-            pass
+        os.kill(proc.pid, sig)  # not Popen.send_signal: its poll() would reap the child
     t0 = time.monotonic()
     hung = False
     while True:
