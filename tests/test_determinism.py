@@ -134,7 +134,7 @@ def test_synth_independent_of_thread_count(runs, tmp_path):
     data = {}
     for threads in (1, 2):
         out = tmp_path / f"synth{threads}.h5"
-        _cli(threads, "synth", ident, "-c", cfg, "-o", out)
+        _cli(threads, "synth", ident, "-c", cfg, "-o", out, "--force")  # shared figures/
         data[threads] = _contents(out)[0]
     assert sorted(data[1]) == sorted(data[2])
     for key, a in data[1].items():
