@@ -64,6 +64,6 @@ def run_import(manifest, config_text: str, seed: int, output, *, force: bool = F
     check_output(output, force, [manifest])
     result = import_manifest(manifest, limit_bytes=budget.memory_limit_gb(cfg) * budget.GB)
     inputs = {"manifest": Path(manifest)}
-from ..io import budget
-from ..io.artifact import write_artifact
+    inputs.update({f"record_{i}": p for i, p in enumerate(result.pop("files"), start=1)})
+    return write_artifact(output, STAGE, excite_tree(result, "import"), config_text=config_text,
                           seed=seed, inputs=inputs, force=force)

@@ -87,7 +87,11 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     frf = read_identification(art).frf_arrays()
     result = run_validation(design(art).validation_design(), frf, cfg, progress=progress)
     summary = result["summary"]
-from ..io import budget
+    if not summary["passed"]:  # a failing command writes nothing (docs/errors.md)
+        echo(format_table(summary))
+        return False
+    write_artifact(out, STAGE, validate_tree(summary, result["arrays"]), config_text=config_text,
+                   seed=cfg["seed"], inputs={"synth": art}, force=force)
     recorded = root_attrs(out)
     synth_sha = recorded_inputs(recorded)["synth"]["sha256"]
     provenance = {"inputs": {"synth": f"{art.path} sha256 {synth_sha}"},
