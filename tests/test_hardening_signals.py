@@ -63,11 +63,12 @@ def test_sigterm_while_writing_cleans_up(tmp_path):
 
 
 def test_attack_matrix_sample(tmp_path, capsys):
-    """10 SIGKILL and 10 SIGINT/SIGTERM at random moments of ``rrrvib import``: 0 hangs,
+    """10 SIGKILL and 10 SIGINT/SIGTERM at random moments of ``rrrvib import`` once the CLI
+    runs (a signal within the interpreter's own start-up is a documented limitation): 0 hangs,
     nothing lost, every interrupt one line and exit 1 with nothing left behind."""
     out = tmp_path / "m.json"
     rc = attack_matrix.main(["--kills", "10", "--interrupts", "10", "--targets", "import",
-                             "--no-bombs", "--seed", "7", "--out", str(out)])
+                             "--no-bombs", "--after-start", "--seed", "7", "--out", str(out)])
     summary = json.loads(out.read_text())["summary"]
     print(json.dumps(summary))
     assert summary["sigkill"] == 10 and summary["sigint_sigterm"] == 10

@@ -53,15 +53,30 @@ def _listing(d: Path) -> set[str]:
     return {str(p.relative_to(d)) for p in d.rglob("*")}
 
 
+def _handler_installed(pid: int) -> bool:
+    """Whether process ``pid`` blocks SIGINT and SIGTERM (rrrvib's watcher is installed)."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return True  # gone, or no /proc: do not wait
+    blocked = int(re.search(r"SigBlk:\s*([0-9a-f]+)", text).group(1), 16)
+    return all(blocked >> (s - 1) & 1 for s in (signal.SIGINT, signal.SIGTERM))
+
+
 def run_cli(args, cwd: Path, signal_at_s: float | None = None, sig=None, timeout_s=HANG_S,
-            preexec=None):
-    """Run ``rrrvib args``; optionally send ``sig`` after ``signal_at_s``. Returns a dict with
-    rc, stderr, hung, the peak RSS [MB] and the seconds from the signal to the exit."""
+            preexec=None, after_start: bool = False):
+    """Run ``rrrvib args``; optionally send ``sig`` after ``signal_at_s`` (counted from the
+    moment the CLI's signal watcher is installed if ``after_start``, i.e. past the
+    interpreter's own start-up). Returns a dict with rc, stderr, hung, the peak RSS [MB] and
+    the seconds from the signal to the exit."""
     proc = subprocess.Popen([PY, "-m", "rrrvib.cli", *map(str, args)], cwd=cwd, env=ENV,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             preexec_fn=preexec)
     t_sig = None
     if sig is not None:
+        t_end = time.monotonic() + timeout_s
+        while after_start and not _handler_installed(proc.pid) and time.monotonic() < t_end:
+            time.sleep(0.002)
         time.sleep(signal_at_s)
         t_sig = time.monotonic()
         os.kill(proc.pid, sig)  # not Popen.send_signal: its poll() would reap the child
@@ -156,10 +171,10 @@ def setup_targets(work: Path, synth: Path | None) -> list[Target]:
     return targets
 
 
-def attack(target: Target, sig, at_s: float) -> dict:
+def attack(target: Target, sig, at_s: float, after_start: bool = False) -> dict:
     target.reset()
     before = _listing(target.d)
-    r = run_cli(target.args, target.d, at_s, sig)
+    r = run_cli(target.args, target.d, at_s, sig, after_start=after_start)
     res = {"target": target.name, "signal": signal.Signals(sig).name, "at_s": round(at_s, 3),
            "rc": r["rc"], "hung": r["hung"], "exit_after_signal_s": r["exit_after_signal_s"]}
     out = target.out
@@ -312,6 +327,9 @@ def main(argv=None) -> int:
     ap.add_argument("--targets", default="import,identify,validate",
                     help="commands to signal (comma-separated)")
     ap.add_argument("--no-bombs", action="store_true", help="skip the resource bombs")
+    ap.add_argument("--after-start", action="store_true",
+                    help="count each signal's moment from the CLI's start (its watcher "
+                         "installed), not from the process's")
     ap.add_argument("--seed", type=int, default=20261216)
     ap.add_argument("--out", type=Path, default=None, help="write the full results as JSON")
     args = ap.parse_args(argv)
@@ -327,7 +345,8 @@ def main(argv=None) -> int:
         rnd.shuffle(plan)
         for sig in plan:
             target = rnd.choice(targets)
-            trials.append(attack(target, sig, rnd.uniform(0.05, 1.2 * target.duration_s)))
+            trials.append(attack(target, sig, rnd.uniform(0.05, 1.2 * target.duration_s),
+                                 args.after_start))
         excite = args.excite or targets[0].d / "new.h5"
         bomb_results = ([] if args.no_bombs
                         else run_bombs(bombs(work, excite, synth), args.max_rss_mb))

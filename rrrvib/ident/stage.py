@@ -5,6 +5,8 @@ from __future__ import annotations
 from concurrent.futures import wait
 from pathlib import Path
 
+import numpy as np
+
 from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
 from ..io.background import in_background
