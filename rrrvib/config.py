@@ -1,7 +1,8 @@
 """Configuration: a TOML file, kept verbatim in every output it produces.
 
-The parsed configuration is a plain ``dict`` whose top-level keys are ``seed`` and one table per
-part of the pipeline (``robot``, ``controller``, ``sensor``, ``excite``, ``identify``, ``synth``,
+The parsed configuration is a plain ``dict`` whose top-level keys are ``seed``,
+``memory_limit_gb`` (the memory budget, :mod:`rrrvib.io.budget`) and one table per part of the
+pipeline (``robot``, ``controller``, ``sensor``, ``excite``, ``identify``, ``synth``,
 ``validate``) plus ``specs``, the acceptance limits synth and validate both judge a loop by.
 Each table is read by its options class (:mod:`rrrvib.options`), which rejects unknown keys.
 """
@@ -13,6 +14,8 @@ import tomllib
 from pathlib import Path
 
 from .errors import ConfigError
+from .io import budget
+from .io.regular import read_small_text
 
 SECTIONS = ("robot", "controller", "sensor", "excite", "identify", "synth", "specs", "validate")
 
@@ -35,7 +38,7 @@ def parse_config(text: str, source: str = "<config>") -> dict:
         cfg = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-    unknown = sorted(set(cfg) - set(SECTIONS) - {"seed"})
+    unknown = sorted(set(cfg) - set(SECTIONS) - {"seed", budget.KEY})
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s): {', '.join(unknown)}")
     for name in SECTIONS:
@@ -43,6 +46,7 @@ def parse_config(text: str, source: str = "<config>") -> dict:
         if not isinstance(cfg[name], dict):
             raise ConfigError(f"{source}: [{name}] must be a table")
     cfg["seed"] = check_seed(cfg.get("seed", 0), f"{source}: seed")
+    budget.memory_limit_gb(cfg, source)
     return cfg
 
 
@@ -50,7 +54,7 @@ def load_config(path: str | Path) -> tuple[dict, str]:
     """Read and parse a configuration file; return ``(cfg, text)``."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path, "configuration", ConfigError)
     except FileNotFoundError:
         raise ConfigError(f"{path}: configuration file not found") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -130,14 +130,14 @@ def model_responses(G_nom, W_m, weights: dict, F_d, C_d, K_impl, P_d, fits=(),
 def _model_table(art, ident, axis: str) -> str:
     from ..config import parse_config
     from ..analysis.lti import discretize_plant
-    from ..synth.design import filter_ss, synth_config
-    from ..synth.stage import synth_axes
+    from ..synth.design import filter_ss
+    from ..synth.options import SynthOptions
 
     design = design_dict(art)
     dt = 1.0 / design["fs_hz"]
     d = design[axis]
     cfg = parse_config(art.config_text, f"{art.path} (recorded config)")
-    delay = int(synth_config(synth_axes(cfg)[1])["delay_samples"])
+    delay = SynthOptions.from_config(cfg).delay_samples
     plant = art.get(f"plant/{axis}")
     weights = {k: ct.tf(np.asarray(plant[k]["num"], float), np.asarray(plant[k]["den"], float))
                for k in ("W_p", "W_u", "W_t") if k in plant}

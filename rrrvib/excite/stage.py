@@ -3,16 +3,23 @@
 from __future__ import annotations
 
 from ..errors import ConfigError
+from ..io import budget
 from ..io.artifact import write_artifact
 from ..io.atomic import check_output
 from ..io.excite_file import STAGE, excite_tree
 
 
+#: memory of one sample of one record while it is simulated and stored: 3 force, 3
+#: acceleration, 3 encoder, 3 + 3 estimated rates, twice (result and the file being written)
+EXCITE_BYTES_PER_SAMPLE = 15 * 8 * 2
+
+
 def excite_setup(cfg: dict):
     """``(TwinParams, ExciteOptions)`` of a parsed configuration, refused before any simulation.
 
-    Raises :class:`ConfigError` for invalid values (naming the key) and for records shorter
-    than the importer's minimum.
+    Raises :class:`ConfigError` for invalid values (naming the key), for records shorter than
+    the importer's minimum and for records that would not fit the memory budget
+    (:mod:`rrrvib.io.budget`).
     """
     from ..robot.params import TwinParams
     from .importer import MIN_SAMPLES
@@ -25,6 +32,10 @@ def excite_setup(cfg: dict):
     if n < MIN_SAMPLES:
         raise ConfigError(f"[excite] duration_s = {opts.duration_s:g} s gives records of {n} "
                           f"samples at {fs:g} Hz, too short (need >= {MIN_SAMPLES})")
+    n_records = len(opts.q2_grid_rad) * len(opts.q3_grid_rad) * len(opts.axes)
+    budget.check_memory(n_records * (opts.duration_s + opts.warmup_s) * fs
+                        * EXCITE_BYTES_PER_SAMPLE, cfg,
+                        "[excite] duration_s, warmup_s or the configuration grid")
     return params, opts
 
 
@@ -46,9 +57,10 @@ def run_import(manifest, config_text: str, seed: int, output, *, force: bool = F
     from .importer import import_manifest
     from ..config import parse_config
 
-    parse_config(config_text, "--config")
-    check_output(output, force)
-    result = import_manifest(manifest)
+    cfg = parse_config(config_text, "--config")
+    check_output(output, force, [manifest])
+    result = import_manifest(manifest, limit_bytes=budget.memory_limit_gb(cfg) * budget.GB)
     inputs = {"manifest": Path(manifest)}
+    inputs.update({f"record_{i}": p for i, p in enumerate(result.pop("files"), start=1)})
     return write_artifact(output, STAGE, excite_tree(result, "import"), config_text=config_text,
                           seed=seed, inputs=inputs, force=force)
