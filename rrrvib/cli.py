@@ -357,20 +357,21 @@ def export(synth_file, c_dir, csv_dir, force, debug):
         raise click.UsageError("give --c DIR, --csv DIR or both")
     for out_dir, kind in ((c_dir, "c"), (csv_dir, "csv")):
         if out_dir is not None:
-            _export(synth_file=synth_file, output=out_dir, kind=kind, force=force, debug=debug)
+            _export(synth_file=synth_file, out_dir=out_dir, kind=kind, force=force, debug=debug)
 
 
 @stage_command("export")
-def _export(synth_file, output, kind, force):
+def _export(synth_file, out_dir, kind, force):
+    # a directory of files, checked by rrrvib.io.atomic.atomic_files (not a single -o output)
     from .deploy.stage import export_c, export_csv
 
     if kind == "c":
-        paths, notes = export_c(synth_file, output, force=force)
+        paths, notes = export_c(synth_file, out_dir, force=force)
         for note in notes:
             click.echo(note)
     else:
-        paths = export_csv(synth_file, output, force=force)
-    click.echo(f"wrote {len(paths)} files into {output}")
+        paths = export_csv(synth_file, out_dir, force=force)
+    click.echo(f"wrote {len(paths)} files into {out_dir}")
 
 
 def raise_failed():

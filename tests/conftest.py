@@ -42,3 +42,19 @@ def read_only(directory: Path):
         yield directory
     finally:
         directory.chmod(stat.S_IRWXU)
+
+
+@pytest.fixture(scope="session")
+def analytic_synth(tmp_path_factory) -> Path:
+    """A synth.h5 (and its ident.h5 beside it) made in seconds by the synth stage on the
+    analytic tip plant's identification (``plants.analytic_identification``)."""
+    from plants import ANALYTIC_SYNTH_CONFIG, analytic_identification
+    from rrrvib.config import parse_config
+    from rrrvib.io.artifact import write_artifact
+    from rrrvib.synth.stage import read_input, run_synth
+
+    d = tmp_path_factory.mktemp("analytic")
+    ident = write_artifact(d / "ident.h5", "identify", analytic_identification(),
+                           config_text=ANALYTIC_SYNTH_CONFIG, seed=7)
+    return run_synth(read_input(ident), parse_config(ANALYTIC_SYNTH_CONFIG),
+                     ANALYTIC_SYNTH_CONFIG, d / "synth.h5", exports=False, plots=False)

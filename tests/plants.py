@@ -158,3 +158,40 @@ def compleib_plant(path):
                                         for k in ("A", "B1", "B", "C1", "C", "D11", "D12", "D21"))
     D = np.block([[D11, D12], [D21, np.zeros((C2.shape[0], B2.shape[1]))]])
     return ct.ss(A, np.hstack([B1, B2]), np.vstack([C1, C2]), D), C2.shape[0], B2.shape[1]
+
+
+ANALYTIC_SYNTH_CONFIG = """seed = 7
+
+[synth]
+solver = "riccati"
+"""
+
+
+def _tf_arrays(sys):
+    tf = ct.tf(ct.ss(sys))
+    return np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
+
+
+def analytic_identification(fs_hz: float = 1000.0) -> dict:
+    """An identify artifact's tree for :func:`tip_plant`: two configurations, the y axis, the
+    exact FRF (coherence 0.99), the plant as fit and nominal, :func:`representative_uncertainty_weight`."""
+    G, W_m = tip_plant(), representative_uncertainty_weight()
+    b, a = bandpass_ba(fs_hz)
+    f = np.linspace(1.0, 200.0, 400)
+    h = np.asarray(G(2j * np.pi * f)).reshape(-1)
+    H = np.zeros((2, 1, 3, f.size), complex)
+    H[:, 0, 1] = h
+    H[:, 0, 0] = 0.01 * h
+    num, den = _tf_arrays(G)
+    wn, wd = _tf_arrays(W_m)
+    return {
+        "fs_hz": np.float64(fs_hz), "axes": np.asarray(["y"]),
+        "q_config_rad": np.array([[0.0, 0.6, -1.2], [0.0, 0.8, -1.0]]),
+        "filter": {"b": b, "a": a, "sos": sps.tf2sos(b, a)},
+        "frf": {"freq_hz": f, "H": H, "coherence": np.full(H.shape, 0.99)},
+        "fit": {"y": {"num": np.vstack([num, num]), "den": np.vstack([den, 1.01 * den]),
+                      "modal_freq_hz": np.array([[28.0, 180.0]] * 2),
+                      "modal_zeta": np.array([[0.02, 0.02]] * 2)}},
+        "nominal": {"y": {"num": num, "den": den}},
+        "uncertainty": {"y": {"num": wn, "den": wd}},
+    }

@@ -1,8 +1,8 @@
 """``rrrvib export``: the generated C compiled with the system's compiler and run on its test
 vectors against scipy, the CSV tables against the models they tabulate, bad input.
 
-The synth file is made in seconds by the synth stage itself on an identification artifact
-built from the analytic test plant (two configurations, the y axis, Riccati synthesis).
+The synth file is conftest's ``analytic_synth``: the synth stage on an identification built
+from the analytic test plant.
 """
 
 from __future__ import annotations
@@ -19,57 +19,17 @@ import scipy.signal as sps
 from click.testing import CliRunner
 
 from rrrvib.cli import main
-from rrrvib.config import parse_config
 from rrrvib.deploy.codegen_c import BASENAME, F32_REL_BOUND, F64_REL_BOUND, vectors_name
 from rrrvib.deploy.source import read_synth, stored_compensator
 from rrrvib.deploy.test_vectors import read_vectors_csv, relative_error
-from rrrvib.io.artifact import write_artifact
-from rrrvib.synth.stage import read_input, run_synth
-from plants import bandpass_ba, representative_uncertainty_weight, tip_plant
+from plants import tip_plant
 
-FS = 1000.0
-CONFIG = """seed = 7
-
-[synth]
-solver = "riccati"
-"""
 CC = shutil.which("cc") or shutil.which("gcc")
 
 
-def _tf_arrays(sys):
-    tf = ct.tf(ct.ss(sys))
-    return np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
-
-
 @pytest.fixture(scope="module")
-def synth_file(tmp_path_factory):
-    """A synth.h5 from the synth stage on an identification of the analytic tip plant."""
-    d = tmp_path_factory.mktemp("export")
-    G, W_m = tip_plant(), representative_uncertainty_weight()
-    b, a = bandpass_ba(FS)
-    f = np.linspace(1.0, 200.0, 400)
-    h = np.asarray(G(2j * np.pi * f)).reshape(-1)
-    H = np.zeros((2, 1, 3, f.size), complex)
-    H[:, 0, 1] = h
-    H[:, 0, 0] = 0.01 * h
-    num, den = _tf_arrays(G)
-    wn, wd = _tf_arrays(W_m)
-    ident = {
-        "fs_hz": np.float64(FS), "axes": np.asarray(["y"]),
-        "q_config_rad": np.array([[0.0, 0.6, -1.2], [0.0, 0.8, -1.0]]),
-        "filter": {"b": b, "a": a, "sos": sps.tf2sos(b, a)},
-        "frf": {"freq_hz": f, "H": H, "coherence": np.full(H.shape, 0.99)},
-        "fit": {"y": {"num": np.vstack([num, num]), "den": np.vstack([den, 1.01 * den]),
-                      "modal_freq_hz": np.array([[28.0, 180.0]] * 2),
-                      "modal_zeta": np.array([[0.02, 0.02]] * 2)}},
-        "nominal": {"y": {"num": num, "den": den}},
-        "uncertainty": {"y": {"num": wn, "den": wd}},
-    }
-    ident_path = write_artifact(d / "ident.h5", "identify", ident, config_text=CONFIG, seed=7)
-    cfg = parse_config(CONFIG)
-    path = run_synth(read_input(ident_path), cfg, CONFIG, d / "synth.h5", exports=False,
-                     plots=False)
-    return path
+def synth_file(analytic_synth):
+    return analytic_synth
 
 
 def invoke(*args):

@@ -139,13 +139,11 @@ def _fake_validation(passed: bool):
 
 
 @pytest.fixture
-def synth_file(tmp_path):
-    src = Path(__file__).resolve().parents[1] / "runs" / "default" / "synth.h5"
-    if not src.is_file():  # made by `make pipeline` / `rrrvib run`
-        pytest.skip("no default run to validate")
+def synth_file(tmp_path, analytic_synth):
     import shutil
     (tmp_path / "s").mkdir()
-    shutil.copy(src, tmp_path / "s" / "synth.h5")
+    for name in ("synth.h5", "ident.h5"):
+        shutil.copy(analytic_synth.with_name(name), tmp_path / "s" / name)
     return tmp_path / "s" / "synth.h5"
 
 
@@ -319,25 +317,32 @@ def test_memory_limit_key():
 
 def test_excite_duration_estimated_before_simulating(tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text('[excite]\naxes = ["y"]\nq2_grid_rad = [0.6]\nq3_grid_rad = [-1.2]\n'
-                   "duration_s = 1e5\n")
+    # 16 x 16 configurations x 2 axes of one hour each (the longest record [excite] allows)
+    grid = ", ".join(["0.1"] * 16)
+    cfg.write_text(f'[excite]\naxes = ["y", "z"]\nq2_grid_rad = [{grid}]\n'
+                   f"q3_grid_rad = [{grid}]\nduration_s = 3600.0\n")
     code, err, _ = _cli(["excite", "-c", cfg, "-o", tmp_path / "e.h5"])
     assert code == 1
-    assert err == [f"rrrvib excite: error: {cfg}: needs 24 GB, limit 8 GB (memory_limit_gb): "
-                   "lower [excite] duration_s, warmup_s or the configuration grid"]
+    n_bytes = 512 * (3600.0 + 2.0) * 1000.0 * 240   # records x samples x bytes per sample
+    assert err == [f"rrrvib excite: error: {cfg}: needs {n_bytes / 1e9:.0f} GB, limit 8 GB "
+                   "(memory_limit_gb): lower [excite] duration_s, warmup_s or the configuration grid"]
+    assert not (tmp_path / "e.h5").exists()
 
 
 def test_validate_grid_estimated_from_recorded_config(synth_file):
     import re
 
     def big(fh):
-        text = fh.attrs["config_toml"]
-        fh.attrs["config_toml"] = re.sub(r"(?m)^n_freq_points\s*=.*$",
-                                         "n_freq_points = 1000000000", text)
+        text = re.sub(r"(?m)^n_freq_points\s*=.*$\n?", "", fh.attrs["config_toml"])
+        if "[validate]" not in text:
+            text += "\n[validate]\n"
+        # the largest grid [validate] allows, under a 1 GB budget
+        fh.attrs["config_toml"] = "memory_limit_gb = 1\n" + text.replace(
+            "[validate]\n", "[validate]\nn_freq_points = 1000000\n")
     _rewrite(synth_file, big)
     code, err, _ = _cli(["validate", synth_file, "-o", synth_file.parent / "v.h5"])
     assert code == 1
-    assert err == [f"rrrvib validate: error: {synth_file}: needs 2400 GB, limit 8 GB "
+    assert err == [f"rrrvib validate: error: {synth_file}: needs 2.4 GB, limit 1 GB "
                    "(memory_limit_gb): lower [validate] n_freq_points"]
 
 

@@ -19,27 +19,26 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 import attack_matrix  # noqa: E402
 
-SYNTH = ROOT / "runs" / "default" / "synth.h5"
 
 
 @pytest.mark.parametrize("sig, delay_s", [(signal.SIGTERM, 0.4), (signal.SIGINT, 0.4),
                                           (signal.SIGTERM, 1.5), (signal.SIGINT, 2.5)])
-def test_early_signal_in_validate(tmp_path, sig, delay_s):
+def test_early_signal_in_validate(tmp_path, analytic_synth, sig, delay_s):
     """While validate reads its input in the background and imports its libraries (where
     SIGINT used to hang at exit on h5py's lock, and SIGTERM left a .tmp and empty report/):
     exit 1 within seconds, the one line, no file written."""
-    if not SYNTH.is_file():
-        pytest.skip("no default run (make pipeline) to validate")
-    shutil.copy(SYNTH, tmp_path / "synth.h5")
+    for name in ("synth.h5", "ident.h5"):
+        shutil.copy(analytic_synth.with_name(name), tmp_path / name)
+    # counted from the CLI's watcher (the interpreter's own start-up is a documented limit)
     r = attack_matrix.run_cli(["validate", "synth.h5", "-o", "v.h5"], tmp_path, delay_s, sig,
-                              timeout_s=30)
+                              timeout_s=30, after_start=True)
     assert not r["hung"]
     if r["rc"] == 0:
         pytest.skip("validate finished before the signal")
     assert r["rc"] == 1, r["stderr"]
     assert r["stderr"].strip().splitlines() == ["rrrvib validate: error: interrupted; no output written"]
     assert r["exit_after_signal_s"] < 10
-    assert os.listdir(tmp_path) == ["synth.h5"]
+    assert sorted(os.listdir(tmp_path)) == ["ident.h5", "synth.h5"]
 
 
 def test_sigterm_while_writing_cleans_up(tmp_path):
