@@ -319,3 +319,18 @@ def test_engine_status_maps():
         [OPTIMAL, INFEASIBLE, FAILED, FAILED]
     assert [ipm.status(s) for s in ("converged", "not strictly feasible", "no convergence")] == \
         [OPTIMAL, INFEASIBLE, FAILED]
+
+
+def test_plant_with_rounding_singular_gramian_matches_riccati():
+    """Mixed-sensitivity plant of a retuned twin (24 states, dt = 1 ms) whose LQG-balancing
+    Riccati solution ``Qf`` has an eigenvalue of -6e-19 (states of the triple W_u pole that
+    ``B`` barely reaches): the LMI gamma must equal slycot's within 1 %."""
+    from rrrvib.synth.hinf import hinfsyn
+
+    z = np.load(Path(__file__).parent / "data" / "genplant_singular_gramian.npz")
+    P = ct.ss(z["A"], z["B"], z["C"], z["D"], float(z["dt"]))
+    _, _, _, ric = hinfsyn(P, 1, 1, solver="riccati")
+    K, _, gam, info = hinfsyn_lmi(P, 1, 1)
+    check_result(P, 1, 1, K, gam, info)
+    assert info["gamma_lmi"] == pytest.approx(ric["gamma_opt"], rel=0.01)
+    assert info["steps"][0]["engine"] == "ipm" and info["steps"][0]["status"] == "optimal"

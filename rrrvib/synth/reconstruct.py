@@ -19,6 +19,10 @@ __all__ = ["sgc_controller", "loop_shift_controller", "balance_plant", "unscale_
 
 #: A w-plane controller pole this close to ``alpha = 2/dt`` (relative) maps to ``z = infinity``.
 _POLE_AT_ALPHA_RTOL = 1e-9
+#: Smallest eigenvalue of the Riccati solutions ``Pc``, ``Qf`` used by the LQG balancing,
+#: relative to the largest: a symmetric eigensolver resolves eigenvalues only to a few
+#: ``n eps`` of the largest, so smaller ones (even negative) are rounding noise.
+_GRAMIAN_FLOOR_REL = 1e-14
 
 
 def sgc_controller(p, X, Y, Ah, Bh, Ch, Dh):
@@ -122,7 +126,12 @@ def balance_plant(p, freq_scale=True):
     coordinates where ``Pc = Qf`` is diagonal. The LMI variables ``X`` and ``Y`` are related to
     ``Qf`` and ``Pc``, so this puts them on one scale; on a lightly damped mixed-sensitivity plant
     with poles over five decades it turned a Clarabel ``NumericalError`` into a solve within
-    0.1 % of the Riccati optimum. Step (3) is skipped when a Riccati equation has no solution.
+    0.1 % of the Riccati optimum. A state that ``B`` or ``C`` barely reaches (a repeated weight
+    pole, a weight pole far above the plant's roll-off) makes ``Qf`` or ``Pc`` singular to
+    rounding; their square roots are then taken with the eigenvalues raised to
+    ``1e-14`` of the largest, which keeps step (3) (skipping it left a plant with
+    ``|B1| ~ 1e-3``, ``|C1| ~ 3e3`` on which both engines failed). Step (3) is skipped when
+    a Riccati equation has no solution.
     """
     A, B, C, _ = p.matrices()
     n = A.shape[0]
@@ -162,8 +171,21 @@ def balance_plant(p, freq_scale=True):
     return p.replace(A=Ab, B1=Bb[:, :nw], B2=Bb[:, nw:], C1=Cb[:nz_], C2=Cb[nz_:]), w0
 
 
+def _psd_factor(S, floor_rel):
+    """``R`` with ``R R^T = S`` after raising the eigenvalues of ``S`` to ``floor_rel * max``."""
+    q, V = np.linalg.eigh(S)
+    if not np.all(np.isfinite(q)) or q[-1] <= 0.0:
+        return None
+    return V * np.sqrt(np.maximum(q, floor_rel * q[-1]))
+
+
 def _lqg_balancing(A, B, C):
-    """Similarity ``T`` to LQG-balanced coordinates, or None when it cannot be computed."""
+    """Similarity ``T`` to LQG-balanced coordinates, or None when it cannot be computed.
+
+    A state that ``B`` (or ``C``) barely reaches gives ``Qf`` (or ``Pc``) eigenvalues at
+    rounding level, even of the wrong sign; they are raised to :data:`_GRAMIAN_FLOOR_REL`
+    times the largest, which only changes which (equally valid) coordinates are chosen.
+    """
     n = A.shape[0]
     if n == 0:
         return None
@@ -172,8 +194,12 @@ def _lqg_balancing(A, B, C):
             Pc = sla.solve_continuous_are(A, B, C.T @ C, np.eye(B.shape[1]))
             Qf = sla.solve_continuous_are(A.T, C.T, B @ B.T, np.eye(C.shape[0]))
         Pc, Qf = 0.5 * (Pc + Pc.T), 0.5 * (Qf + Qf.T)
-        R = np.linalg.cholesky(Qf)
-        lam, U = np.linalg.eigh(R.T @ Pc @ R)
+        R = _psd_factor(Qf, _GRAMIAN_FLOOR_REL)
+        Rp = _psd_factor(Pc, _GRAMIAN_FLOOR_REL)
+        if R is None or Rp is None:
+            return None
+        G = Rp.T @ R
+        lam, U = np.linalg.eigh(G.T @ G)
     except (np.linalg.LinAlgError, ValueError):
         return None
     if not np.all(np.isfinite(lam)) or lam.min() <= 0.0:
