@@ -128,7 +128,7 @@ def balance_plant(p, freq_scale=True):
     with poles over five decades it turned a Clarabel ``NumericalError`` into a solve within
     0.1 % of the Riccati optimum. A state that ``B`` or ``C`` barely reaches (a repeated weight
     pole, a weight pole far above the plant's roll-off) makes ``Qf`` or ``Pc`` singular to
-    rounding; their square roots are then taken with the eigenvalues raised to
+    rounding; their square roots are then taken with those eigenvalues raised to
     ``1e-14`` of the largest, which keeps step (3) (skipping it left a plant with
     ``|B1| ~ 1e-3``, ``|C1| ~ 3e3`` on which both engines failed). Step (3) is skipped when
     a Riccati equation has no solution.
@@ -171,20 +171,24 @@ def balance_plant(p, freq_scale=True):
     return p.replace(A=Ab, B1=Bb[:, :nw], B2=Bb[:, nw:], C1=Cb[:nz_], C2=Cb[nz_:]), w0
 
 
-def _psd_factor(S, floor_rel):
-    """``R`` with ``R R^T = S`` after raising the eigenvalues of ``S`` to ``floor_rel * max``."""
-    q, V = np.linalg.eigh(S)
+def _sqrt_factor(S):
+    """``R`` with ``R R^T = S``: Cholesky, or for ``S`` singular to rounding its eigenvalues
+    raised to :data:`_GRAMIAN_FLOOR_REL` times the largest (None if ``S`` has none > 0)."""
+    try:
+        return np.linalg.cholesky(S)
+    except np.linalg.LinAlgError:
+        q, V = np.linalg.eigh(S)
     if not np.all(np.isfinite(q)) or q[-1] <= 0.0:
         return None
-    return V * np.sqrt(np.maximum(q, floor_rel * q[-1]))
+    return V * np.sqrt(np.maximum(q, _GRAMIAN_FLOOR_REL * q[-1]))
 
 
 def _lqg_balancing(A, B, C):
     """Similarity ``T`` to LQG-balanced coordinates, or None when it cannot be computed.
 
-    A state that ``B`` (or ``C``) barely reaches gives ``Qf`` (or ``Pc``) eigenvalues at
-    rounding level, even of the wrong sign; they are raised to :data:`_GRAMIAN_FLOOR_REL`
-    times the largest, which only changes which (equally valid) coordinates are chosen.
+    A state that ``B`` barely reaches gives ``Qf`` eigenvalues at rounding level, even of the
+    wrong sign; :func:`_sqrt_factor` then raises them, and a non-positive eigenvalue of
+    ``R^T Pc R`` likewise, which only picks other (equally valid) coordinates for those states.
     """
     n = A.shape[0]
     if n == 0:
@@ -194,16 +198,16 @@ def _lqg_balancing(A, B, C):
             Pc = sla.solve_continuous_are(A, B, C.T @ C, np.eye(B.shape[1]))
             Qf = sla.solve_continuous_are(A.T, C.T, B @ B.T, np.eye(C.shape[0]))
         Pc, Qf = 0.5 * (Pc + Pc.T), 0.5 * (Qf + Qf.T)
-        R = _psd_factor(Qf, _GRAMIAN_FLOOR_REL)
-        Rp = _psd_factor(Pc, _GRAMIAN_FLOOR_REL)
-        if R is None or Rp is None:
+        R = _sqrt_factor(Qf)
+        if R is None:
             return None
-        G = Rp.T @ R
-        lam, U = np.linalg.eigh(G.T @ G)
+        lam, U = np.linalg.eigh(R.T @ Pc @ R)
     except (np.linalg.LinAlgError, ValueError):
         return None
-    if not np.all(np.isfinite(lam)) or lam.min() <= 0.0:
+    if not np.all(np.isfinite(lam)) or lam[-1] <= 0.0:
         return None
+    if lam[0] <= 0.0:
+        lam = np.maximum(lam, _GRAMIAN_FLOOR_REL * lam[-1])
     T = (R @ U) / np.sqrt(np.sqrt(lam))
     if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e8:
         return None
