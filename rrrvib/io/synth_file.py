@@ -33,6 +33,9 @@ STAGE = "synth"
 #: (the small datasets, models included, are always loaded)
 IDENT_FOR_VALIDATE = ("frf/freq_hz", "frf/H", "frf/coherence", "q_config_rad")
 
+#: the synthesis weights a design file stores beside its models (``plant/<axis>/<name>``)
+SYNTH_WEIGHTS = ("W_p", "W_u", "W_t")
+
 
 def _ss_group(sys) -> dict:
     import control as ct
@@ -126,6 +129,11 @@ class SynthAxis:
         The achieved H-infinity norm of the weighted closed loop.
     verification : dict
         The verification record (a pass: :func:`check_verification`).
+    C_d : control.StateSpace or None
+        The discrete compensator ``C`` before the filter (``K_impl = -C F``).
+    weights : dict
+        The continuous weights of the synthesis (``W_p``, ``W_u``, ``W_t``, as
+        ``control.TransferFunction``) that the file holds.
     """
 
     K_impl: object
@@ -133,6 +141,8 @@ class SynthAxis:
     W_m: object
     gamma: float
     verification: dict = field(repr=False)
+    C_d: object = field(default=None, repr=False)
+    weights: dict = field(default_factory=dict, repr=False)
 
 
 @dataclass(frozen=True)
@@ -192,7 +202,11 @@ def _design(art: Artifact) -> SynthDesign:
             G_nom=tf_from_arrays(art.get(f"{plant}/nominal/num"), art.get(f"{plant}/nominal/den")),
             W_m=tf_from_arrays(art.get(f"{plant}/uncertainty/num"),
                                art.get(f"{plant}/uncertainty/den")),
-            gamma=float(grp["gamma"]), verification=record)
+            gamma=float(grp["gamma"]), verification=record,
+            C_d=_controller(grp, "discrete", fs) if "discrete" in grp else None,
+            weights={name: tf_from_arrays(art.get(f"{plant}/{name}/num"),
+                                          art.get(f"{plant}/{name}/den"))
+                     for name in SYNTH_WEIGHTS if name in art.get(plant)})
     F_ba = (np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float))
     return SynthDesign(path=art.path, fs_hz=fs, axes=axes, F_ba=F_ba, controllers=controllers)
 

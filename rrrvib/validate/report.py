@@ -157,7 +157,7 @@ def _fig_freq(A, summary):
         fig, axs = _figure((7, 5), 2, sharex=True)
         axs[0].semilogx(*decimated(fa["freq_hz"], _db(fa["F"])))
         axs[0].set_ylabel("|F| [dB]")
-        axs[1].semilogx(*decimated(fa["freq_hz"], np.degrees(np.angle(fa["F"]))))
+        axs[1].semilogx(*decimated(fa["freq_hz"], np.degrees(np.unwrap(np.angle(fa["F"])))))
         axs[1].set_ylabel("phase [deg]")
         axs[1].set_xlabel("f [Hz]")
         log_grid(*axs)
@@ -170,12 +170,14 @@ def _fig_freq(A, summary):
     fig, axs = _figure((7, 6), 2, sharex=True)
     if meas is not None:
         fm, P = meas["freq_hz"][1:], meas["P"][:, 1:]
-        axs[0].semilogx(*joined(fm, _db(P)), color="0.6", lw=0.6)
-        axs[1].semilogx(*joined(fm, np.degrees(np.angle(P))), color="0.6", lw=0.6)
+        axs[0].semilogx(*joined(fm, _db(P)), color="0.6", lw=0.6,
+                        label=f"measured, {P.shape[0]} configurations")
+        axs[1].semilogx(*joined(fm, np.degrees(np.unwrap(np.angle(P)))), color="0.6", lw=0.6)
     if nom is not None:
         fn, G = nom["freq_hz"][1:], nom["G_nom"][1:]
         axs[0].semilogx(*decimated(fn, _db(G)), "C3", label="nominal model")
-        axs[1].semilogx(*decimated(fn, np.degrees(np.angle(G))), "C3")
+        axs[1].semilogx(*decimated(fn, np.degrees(np.unwrap(np.angle(G)))), "C3")
+    if meas is not None or nom is not None:
         axs[0].legend(fontsize=7)
     axs[0].set_ylabel(f"|3p''_{axis}/3f_{axis}| [dB]")
     axs[1].set_ylabel("phase [deg]")
@@ -198,7 +200,7 @@ def _fig_freq(A, summary):
             y = _db(L) if key == "L" else -_db(1.0 + L)
             axs[0].semilogx(*draw(fq[1:], y), **kw)
             if key == "L":
-                axs[1].semilogx(*draw(fq[1:], np.degrees(np.angle(L))), **kw)
+                axs[1].semilogx(*draw(fq[1:], np.degrees(np.unwrap(np.angle(L)))), **kw)
 
         if meas is not None:
             curve(meas["freq_hz"], meas["L"], color="0.65", lw=0.6, label="measured configs")
@@ -209,10 +211,7 @@ def _fig_freq(A, summary):
         axs[0].set_ylabel(ylab)
         if key == "L":
             axs[0].axhline(0.0, color="k", lw=0.5)
-            axs[1].axhline(-180.0, color="k", lw=0.5)
-            axs[1].axhline(180.0, color="k", lw=0.5)
-            axs[1].set_ylabel("phase [deg]")
-            axs[0].set_ylim(-60, 20)
+            axs[1].set_ylabel("phase [deg] (unwrapped)")
         else:
             specs = summary.get("specs", {})
             if specs:
@@ -359,15 +358,35 @@ def verdict_line(summary: dict) -> str:
 
 
 _CSS = """
-body { font-family: sans-serif; margin: 2em; max-width: 1100px; color: #222; }
+body { font-family: sans-serif; margin: 0 auto; padding: 1em 2em; max-width: 1000px; color: #222;
+       line-height: 1.4; }
+nav { background: #f4f4f4; border: 1px solid #ddd; padding: 0.5em 1.5em; }
+nav ol { margin: 0.3em 0; } section { margin-top: 2em; }
+h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
 th { background: #eee; } td:first-child { text-align: left; }
-.fail { color: #b00; font-weight: bold; } .pass { color: #070; }
-figure { margin: 1.5em 0; } figcaption { font-size: 0.9em; color: #444; }
-img { max-width: 100%; border: 1px solid #ddd; }
+.fail { color: #b00; font-weight: bold; } .pass { color: #070; } .miss { color: #a60; }
+figure { margin: 1.5em 0; } figcaption { font-size: 0.9em; color: #444; margin-top: 0.3em; }
+img { display: block; width: 100%; max-width: 960px; height: auto; border: 1px solid #ddd; }
 pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
+details { margin: 0.8em 0; } summary { cursor: pointer; font-weight: bold; }
 """
+
+#: figure resolution of the report [dpi]: a 7-8 in figure is about 800-900 px wide
+REPORT_DPI = 110
+
+#: (anchor, title, figure stems) of the report's figure sections, in reading order
+_SECTIONS = (
+    ("frequency", "Frequency domain", ("fig08_filter", "fig09_frf", "fig10_open_loop",
+                                       "fig11_sensitivity")),
+    ("time", "Time domain: point-to-point task", ("fig03_reference_joints",
+                                                  "fig04_joint_vel_acc", "fig05_psd_joint3",
+                                                  "fig06_tip_accel", "fig07_psd_y3",
+                                                  "fig12_compensated", "fig12b_kd3")),
+    ("letters", "Time domain: letters", ("fig13_letters_reference", "fig14_letters_accel",
+                                         "fig15_letters_executed", "fig16_letters_errors")),
+)
 
 
 def _html_table(summary):
@@ -381,13 +400,100 @@ def _html_table(summary):
     return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
 
 
-def report_paths(out_dir) -> list[Path]:
-    """Every file :func:`write_report` may write under ``out_dir/report``."""
+def report_paths(out_dir, axes=()) -> list[Path]:
+    """Every file :func:`write_report` may write under ``out_dir/report`` (with the design
+    section's figures of ``axes``)."""
+    from .design_figures import DESIGN_FIGURES
+
     rep = Path(out_dir) / "report"
-    return [rep / "index.html"] + [rep / f"{stem}.png" for stem in FIGURES]
+    stems = list(FIGURES)
+    for key in DESIGN_FIGURES:
+        stems += [key.replace("<axis>", a) for a in axes] if "<axis>" in key else [key]
+    return [rep / "index.html"] + [rep / f"{stem}.png" for stem in stems]
 
 
-def write_report(result: dict, out_dir, provenance: dict) -> Path:
+def time_domain_rows(summary: dict) -> list[tuple[str, str, str, str, bool | None, bool]]:
+    """The time-domain results as ``(check, what, target, achieved, passed, required)`` rows
+    (``passed`` None: not judged in this run)."""
+    o = summary.get("options", {})
+    checks = summary.get("checks", {})
+    req = set(summary.get("requirements", o.get("requirements", [])))
+    mm = (lambda v: None if v is None else 1e3 * v)
+    um = (lambda v: None if v is None else 1e6 * v)
+    rows = [("frequency_cases", "every frequency-domain case (table above)",
+             "all pass", f"{sum(bool(c.get('passed')) for c in summary.get('cases', []))} of "
+                         f"{len(summary.get('cases', []))} pass")]
+    for key, what, sfx in (("psd_peak_reduction", "y3 PSD peak reduction", ""),
+                           ("psd_peak_reduction_kd3", "y3 PSD peak reduction, raised k_d3",
+                            "_kd3")):
+        rows.append((key, what, f"≥ {_fmt(o.get('psd_reduction_min_db'))} dB",
+                     f"{_fmt(summary.get('psd_peak_reduction_db' + sfx))} dB at "
+                     f"{_fmt(summary.get('psd_peak_hz' + sfx))} Hz"))
+    band = o.get("letters_error_band_hz", (None, None))
+    rows.append(("letters_error_ratio",
+                 f"letters: RMS Cartesian error before / after switch-on "
+                 f"({summary.get('letters_rms_error_ratio_judged_on', 'total')}, "
+                 f"{_fmt(band[0], '.0f')}-{_fmt(band[1], '.0f')} Hz)",
+                 f"≥ {_fmt(o.get('letters_error_ratio_min'), '.1f')}",
+                 f"{_fmt(summary.get('letters_rms_error_ratio'), '.2f')} "
+                 f"({_fmt(um(summary.get('letters_rms_vibration_error_before_m')))} → "
+                 f"{_fmt(um(summary.get('letters_rms_vibration_error_after_m')))} µm; total "
+                 f"{_fmt(mm(summary.get('letters_rms_error_before_m')), '.3f')} → "
+                 f"{_fmt(mm(summary.get('letters_rms_error_after_m')), '.3f')} mm)"))
+    rows.append(("torque_limits", "torque-limit violations", "0",
+                 str(summary.get("torque_limit_violations", "-"))))
+    return [(k, what, target, got, checks.get(k), k in req) for k, what, target, got in rows]
+
+
+def _html_time_table(summary):
+    out = ["<table><tr><th>check</th><th>target</th><th>achieved</th><th>pass</th>"
+           "<th>decides the verdict</th></tr>"]
+    for _, what, target, got, ok, required in time_domain_rows(summary):
+        if ok is None:
+            cls, word = "", "-"
+        elif ok:
+            cls, word = "pass", "yes"
+        else:
+            cls, word = ("fail", "NO") if required else ("miss", "no (target)")
+        out.append(f"<tr><td>{html.escape(what)}</td><td>{html.escape(target)}</td>"
+                   f"<td>{html.escape(got)}</td><td class='{cls}'>{word}</td>"
+                   f"<td>{'yes' if required else 'no'}</td></tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _html_design_table(rows):
+    out = ["<table><tr><th>axis</th><th>γ</th><th>order of C</th><th>order of C·F</th>"
+           "<th>nominal mode [Hz]</th><th>ζ</th></tr>"]
+    for r in rows:
+        out.append(f"<tr><td>{html.escape(r['axis'])}</td><td>{r['gamma']:.3f}</td>"
+                   f"<td>{r['order']}</td><td>{r['order_K_impl']}</td>"
+                   f"<td>{r['mode_hz']:.2f}</td><td>{r['zeta']:.4f}</td></tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _html_figure(stem, caption):
+    return (f"<figure id='{stem}'><img src='{stem}.png' alt='{html.escape(caption)}'>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def _details(title, text):
+    return f"<details><summary>{html.escape(title)}</summary><pre>{html.escape(text)}</pre></details>"
+
+
+def _design_captions(stems):
+    from .design_figures import DESIGN_FIGURES
+
+    out = {}
+    for stem in stems:
+        key = stem if stem in DESIGN_FIGURES else stem.rsplit("_", 1)[0] + "_<axis>"
+        axis = "" if stem in DESIGN_FIGURES else f", {stem.rsplit('_', 1)[1]}3"
+        out[stem] = DESIGN_FIGURES[key] + axis
+    return out
+
+
+def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=None) -> Path:
     """Write the figures and ``report/index.html`` of a validation run.
 
     Parameters
@@ -400,6 +506,10 @@ def write_report(result: dict, out_dir, provenance: dict) -> Path:
     provenance : dict
         Shown in the report: e.g. ``inputs`` (name -> sha256), ``config_toml`` (text),
         ``versions`` (package -> version), ``created_utc``.
+    design : rrrvib.io.synth_file.SynthDesign, optional
+    ident : rrrvib.io.ident_file.IdentResult, optional
+        The design judged and its identification: with both, the report holds a design section
+        (:mod:`rrrvib.validate.design_figures`).
 
     Returns
     -------
@@ -413,30 +523,47 @@ def write_report(result: dict, out_dir, provenance: dict) -> Path:
     figs.update(_fig_task(A, summary))
     figs.update(_fig_freq(A, summary))
     figs.update(_fig_letters(A, summary))
-    written = []
-    for stem in FIGURES:
-        if stem in figs:
-            save_png(figs[stem], rep / f"{stem}.png", dpi=90)
-            written.append(stem)
-    verdict = (f"<p class='{'pass' if summary.get('passed') else 'fail'}'>"
-               f"{html.escape(verdict_line(summary))}</p>")
+    design_caps, design_table = {}, ""
+    if design is not None and ident is not None:
+        from .design_figures import design_figures, design_rows
+
+        dfigs = design_figures(design, ident)
+        design_caps = _design_captions(dfigs)
+        figs.update(dfigs)
+        design_table = _html_design_table(design_rows(design))
+    captions = dict(FIGURES, **design_caps)
+    for stem, fig in figs.items():
+        if stem in captions:
+            save_png(fig, rep / f"{stem}.png", dpi=REPORT_DPI)
+    sections = []
+    if design_caps:
+        sections.append(("design", "Design", design_table, tuple(design_caps)))
+    for anchor, title, stems in _SECTIONS:
+        lead = {"frequency": "<h3>Loops on the measured FRFs</h3>" + _html_table(summary),
+                "time": "<h3>Results</h3>" + _html_time_table(summary)}.get(anchor, "")
+        sections.append((anchor, title, lead, tuple(s for s in stems if s in figs)))
     prov = dict(provenance or {})
     cfg_text = prov.pop("config_toml", None)
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
+    toc = ["<li><a href='#verdict'>Verdict</a></li>"]
+    toc += [f"<li><a href='#{a}'>{html.escape(t)}</a></li>" for a, t, _, _ in sections]
+    toc.append("<li><a href='#provenance'>Provenance and configuration</a></li>")
+    verdict = (f"<p class='{'pass' if summary.get('passed') else 'fail'}'>"
+               f"{html.escape(verdict_line(summary))}</p>")
+    parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+             "<meta name='viewport' content='width=device-width, initial-scale=1'>",
              "<title>rrrvib validation report</title>", f"<style>{_CSS}</style></head><body>",
-             "<h1>rrrvib validation report</h1>", verdict,
-             "<h2>Frequency domain</h2>", _html_table(summary),
-             "<h2>Time domain</h2><pre>", html.escape(format_table(summary).split("\n\n", 1)[-1]),
-             "</pre><h2>Figures</h2>"]
-    for stem in written:
-        parts.append(f"<figure><img src='{stem}.png' alt='{html.escape(stem)}'>"
-                     f"<figcaption>{html.escape(FIGURES[stem])}</figcaption></figure>")
-    parts.append("<h2>Provenance</h2><pre>")
-    parts.append(html.escape(json.dumps(prov, indent=1, sort_keys=True, default=str)))
-    parts.append("</pre>")
+             "<h1>rrrvib validation report</h1>",
+             "<nav><strong>Contents</strong><ol>", *toc, "</ol></nav>",
+             "<section id='verdict'><h2>Verdict</h2>", verdict, "</section>"]
+    for anchor, title, lead, stems in sections:
+        parts.append(f"<section id='{anchor}'><h2>{html.escape(title)}</h2>{lead}")
+        parts += [_html_figure(stem, captions[stem]) for stem in stems]
+        parts.append("</section>")
+    parts.append("<section id='provenance'><h2>Provenance and configuration</h2>")
+    parts.append(_details("Provenance (JSON)",
+                          json.dumps(prov, indent=1, sort_keys=True, default=str)))
     if cfg_text:
-        parts.append("<h3>Configuration</h3><pre>" + html.escape(cfg_text) + "</pre>")
-    parts.append("<h3>Summary (JSON)</h3><pre>"
-                 + html.escape(json.dumps(summary, indent=1, sort_keys=True)) + "</pre>")
-    parts.append("</body></html>")
+        parts.append(_details("Configuration (TOML)", cfg_text))
+    parts.append(_details("Summary (JSON)", json.dumps(summary, indent=1, sort_keys=True)))
+    parts.append("</section></body></html>")
     return write_text(rep / "index.html", "\n".join(parts))

@@ -77,15 +77,17 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     check_budget(setup, float(art.get("fs_hz")), cfg)
     out = check_output(output, force, [art.path])
     side = [out.parent / "summary.json"]
+    synth = design(art)
     if report:
         from .report import report_paths
 
-        side += report_paths(out.parent)
+        side += report_paths(out.parent, synth.axes)
     check_by_products(side, force, [art.path])
     if report:  # a report path that cannot be a directory fails now, not after the run
         prepare_dir(out.parent / "report", "report")
-    frf = read_identification(art).frf_arrays()
-    result = run_validation(design(art).validation_design(), frf, setup, progress=progress)
+    ident = read_identification(art)
+    result = run_validation(synth.validation_design(), ident.frf_arrays(), setup,
+                            progress=progress)
     summary = result["summary"]
     if not summary["passed"]:  # a failing command writes nothing (docs/errors.md)
         echo(format_table(summary))
@@ -103,6 +105,6 @@ def run_validate(art: Artifact, cfg: dict, config_text: str, output, *, force: b
                    sort_keys=True)
     if report:
         with by_product(out.parent / "report"):  # validate.h5 and summary.json are complete
-            write_report(result, out.parent, provenance)
+            write_report(result, out.parent, provenance, design=synth, ident=ident)
     echo(format_table(summary))
     return bool(summary["passed"])
