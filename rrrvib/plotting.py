@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["figure", "log_grid", "envelope_indices", "decimated", "joined", "png_bytes",
-           "save_png", "write_pngs"]
+__all__ = ["figure", "log_grid", "envelope_indices", "decimated", "joined", "phase_deg",
+           "png_bytes", "save_png", "write_pngs"]
 
 #: Bins of a decimated curve: about one per pixel column of a 7-inch, 110 dpi axis.
 N_BINS = 600
@@ -122,6 +122,24 @@ def joined(x, curves, n_bins: int = N_BINS, *, log: bool = True):
         xs += [x[i], [np.nan]]
         ys += [v[i], [np.nan]]
     return np.concatenate(xs), np.concatenate(ys)
+
+
+def phase_deg(H, freq_hz=None, ref_hz: float | None = None) -> np.ndarray:
+    """Phase [deg] of the responses ``H`` (rows over frequency), unwrapped along frequency.
+
+    Each row is shifted by a multiple of 360 deg so that at ``ref_hz`` (the line of
+    ``freq_hz`` nearest to it; default the first) it lies in (-180, 180]: curves whose first
+    lines differ (a measurement below the band it is good in) then share one branch where they
+    agree.
+    """
+    H = np.asarray(H, complex)
+    ph = np.degrees(np.unwrap(np.angle(H), axis=-1))
+    if ph.shape[-1] == 0:
+        return ph
+    i = 0 if ref_hz is None or freq_hz is None else int(np.argmin(np.abs(np.asarray(freq_hz)
+                                                                           - ref_hz)))
+    at = ph[..., i:i + 1]
+    return ph - 360.0 * np.round((at - np.degrees(np.angle(H[..., i:i + 1]))) / 360.0)
 
 
 def png_bytes(fig, dpi: int = 110) -> bytes:

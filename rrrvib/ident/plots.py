@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..axes import AXIS_INDEX
-from ..plotting import envelope_indices, figure, joined as _joined, log_grid as _grid, png_bytes
+from ..plotting import (envelope_indices, figure, joined as _joined, log_grid as _grid, phase_deg,
+                        png_bytes)
 from ..plotting import write_pngs as save_figures
 from .uncertainty import frequency_response
 
@@ -47,7 +48,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     ax1.semilogx(w, 20 * np.log10(np.maximum(np.abs(h), 1e-12)))
     ax1.set_ylabel("magnitude [dB]")
     ax1.set_ylim(-100, 10)
-    ax2.semilogx(w, np.degrees(np.unwrap(np.angle(h))))
+    ax2.semilogx(w, phase_deg(h))
     ax2.set_ylabel("phase [deg]")
     ax2.set_xlabel("frequency [Hz]")
     _grid(ax1, ax2)
@@ -56,28 +57,36 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     f = res["freq_hz"]
     opts = res.get("options")
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
+    # the phases share the branch at the fit band's lower edge (below it the measurement is not
+    # the model's)
+    f_ref = opts.fit_f_min_hz if opts is not None else None
     for a, axis in enumerate(res["axes"]):
         ch = AXIS_INDEX[axis]
         ax_res = res[axis]
         H = res["H"][:, a, ch]
         fig, (m_ax, p_ax) = _figure((7, 6), 2)
-        m_ax.semilogx(*_joined(f, 20 * np.log10(np.abs(H))), color="0.6", lw=0.5)
-        p_ax.semilogx(*_joined(f, np.degrees(np.angle(H))), color="0.6", lw=0.5)
-        fits = [frequency_response(m, f_model) for m in ax_res["models"]]
-        m_ax.semilogx(*_joined(f_model, [20 * np.log10(np.abs(r)) for r in fits]), color="C0", lw=0.8)
-        p_ax.semilogx(*_joined(f_model, [np.degrees(np.angle(r)) for r in fits]), color="C0", lw=0.8)
+        n_cfg = len(ax_res["models"])
+        m_ax.semilogx(*_joined(f, 20 * np.log10(np.abs(H))), color="0.6", lw=0.5,
+                      label=f"measured FRFs ({H.shape[0]} configurations)")
+        p_ax.semilogx(*_joined(f, phase_deg(H, f, f_ref)), color="0.6", lw=0.5)
+        fits = np.array([frequency_response(m, f_model) for m in ax_res["models"]])
+        m_ax.semilogx(*_joined(f_model, 20 * np.log10(np.abs(fits))), color="C0", lw=0.8,
+                      label=f"fitted models ({n_cfg})")
+        p_ax.semilogx(*_joined(f_model, phase_deg(fits, f_model, f_ref)), color="C0", lw=0.8)
         Gn = frequency_response(ax_res["G_nom"], f_model)
-        m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gn)), color="C3", lw=1.5, label="nominal")
-        p_ax.semilogx(f_model, np.degrees(np.angle(Gn)), color="C3", lw=1.0)
+        m_ax.semilogx(f_model, 20 * np.log10(np.abs(Gn)), color="C3", lw=1.5,
+                      label="nominal model")
+        p_ax.semilogx(f_model, phase_deg(Gn, f_model, f_ref), color="C3", lw=1.0)
         for ax_ in (m_ax, p_ax) if opts is not None else ():  # the band the models are fitted on
             ax_.axvspan(opts.fit_f_min_hz, opts.fit_f_max_hz, color="C2", alpha=0.07, lw=0,
                         label="fit band" if ax_ is m_ax else None)
-        m_ax.legend(loc="lower right")
+        m_ax.legend(loc="lower right", fontsize=8)
         m_ax.set_ylabel(f"|p̈{axis}/f{axis}| [dB (m/s²)/N]")
         p_ax.set_ylabel("phase [deg]")
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
-        fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
+        fig.suptitle(f"Fig. 9: measured FRFs and fitted models, {n_cfg} configurations, "
+                     f"{axis}3")
         paths.append((f"fig09_frf_{axis}.png", png_bytes(fig)))
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis import (closed_loop_poles, discretize_plant, freqresp_points, frequency_grid_hz,
                         loop_points, mode_of)
-from ..plotting import decimated, figure, joined, log_grid
+from ..plotting import decimated, figure, joined, log_grid, phase_deg
 
 __all__ = ["DESIGN_FIGURES", "design_figures", "design_rows", "loop_set"]
 
@@ -145,22 +145,24 @@ def _fig_uncertainty(design, ident, axis, f):
     models = ident.models[axis]
     G0 = freqresp_points(c.G_nom, f)
     rel = np.array([np.abs(freqresp_points(G, f) / G0 - 1.0) for G in models.fits])
+    rel = rel[rel.max(axis=1) > 1e-9]  # the nominal configuration's own fit is G_nom
+    W_db = _db(freqresp_points(c.W_m, f))
     fig, ax = _figure((8, 4.5))
     ax.semilogx(*joined(f, _db(rel)), color="0.55", lw=0.6,
                 label=f"|G_i/G_nom - 1|, {rel.shape[0]} fits")
-    ax.semilogx(*decimated(f, _db(freqresp_points(c.W_m, f))), "C3", lw=1.5, label="|W_m|")
+    ax.semilogx(*decimated(f, W_db), "C3", lw=1.5, label="|W_m|")
     if "W_t" in c.weights:
         ax.semilogx(*decimated(f, _db(freqresp_points(c.weights["W_t"], f))), "C1--", lw=1.0,
                     label="|W_t| (synthesis)")
-    ax.set_ylim(max(-60.0, ax.get_ylim()[0]), None)
-    ax.set_ylabel("[dB]")
+    ax.set_ylim(-60.0, max(10.0, float(np.max(W_db)) + 15.0))
+    ax.set_ylabel("relative error [dB]")
     ax.set_xlabel("f [Hz]")
     ax.legend(fontsize=7, loc="lower right")
     log_grid(ax)
     return fig
 
 
-def _fig_bound(loops, weight, kind, ylab):
+def _fig_bound(loops, weight, kind, ylab, gamma=None):
     """``|X|`` of the nominal model and the measured FRFs with ``1/|weight|`` over it."""
     f = loops.freq_hz
 
@@ -183,8 +185,12 @@ def _fig_bound(loops, weight, kind, ylab):
     ax.semilogx(*decimated(f, _db(fun(loops.L_nom, loops.C))), "C0", lw=1.3,
                 label="nominal model")
     if weight is not None:
-        ax.semilogx(*decimated(f, -_db(freqresp_points(weight, f))), "k--", lw=1.0,
-                    label=f"1/|W_{ {'S': 'p', 'T': 't', 'KS': 'u'}[kind]}|")
+        name = {"S": "p", "T": "t", "KS": "u"}[kind]
+        bound_db = -_db(freqresp_points(weight, f))
+        ax.semilogx(*decimated(f, bound_db), "k--", lw=1.0, label=f"1/|W_{name}|")
+        if gamma is not None and np.isfinite(gamma) and gamma > 0:
+            ax.semilogx(*decimated(f, bound_db + _db(gamma)), "k:", lw=0.9,
+                        label=f"γ/|W_{name}|, γ = {gamma:.2f}")
     lo, hi = ax.get_ylim()
     ax.set_ylim(max(lo, hi - 90.0), hi)
     ax.set_ylabel(ylab)
@@ -203,7 +209,7 @@ def _fig_controller(loops):
         curves.insert(0, (loops.C, "C", "C0"))
     for H, name, color in curves:
         axs[0].semilogx(*decimated(f, _db(H)), color=color, lw=1.2, label=name)
-        axs[1].semilogx(*decimated(f, np.degrees(np.unwrap(np.angle(H)))), color=color, lw=1.2)
+        axs[1].semilogx(*decimated(f, phase_deg(H, f, 10.0)), color=color, lw=1.2)
     axs[0].set_ylabel("magnitude [dB re N/(m/s²)]")
     axs[1].set_ylabel("phase [deg]")
     axs[1].set_xlabel("f [Hz]")
@@ -230,9 +236,7 @@ def _fig_nyquist(loops):
         for k, L in enumerate(loops.L_meas):
             ax.plot(L.real, L.imag, color="0.55", lw=0.6,
                     label="measured FRFs" if k == 0 else None)
-    for L, ls in ((loops.L_nom, "-"), (np.conj(loops.L_nom), ":")):
-        ax.plot(L.real, L.imag, "C0", ls=ls, lw=1.3,
-                label="nominal model (dotted: f < 0)" if ls == "-" else None)
+    ax.plot(loops.L_nom.real, loops.L_nom.imag, "C0", lw=1.3, label="nominal model")
     ax.plot([-1], [0], "k+", ms=12, mew=1.5)
     ax.set_xlim(-2.2, 0.4)
     ax.set_ylim(-1.3, 1.3)
@@ -294,11 +298,13 @@ def design_figures(design, ident) -> dict:
         loops = loop_set(design, ident, axis)
         figs[f"design_uncertainty_{axis}"] = _fig_uncertainty(design, ident, axis,
                                                               loops.freq_hz)
-        figs[f"design_S_{axis}"] = _fig_bound(loops, c.weights.get("W_p"), "S", "|S| [dB]")
-        figs[f"design_T_{axis}"] = _fig_bound(loops, c.weights.get("W_t"), "T", "|T| [dB]")
+        figs[f"design_S_{axis}"] = _fig_bound(loops, c.weights.get("W_p"), "S", "|S| [dB]",
+                                             c.gamma)
+        figs[f"design_T_{axis}"] = _fig_bound(loops, c.weights.get("W_t"), "T", "|T| [dB]",
+                                             c.gamma)
         if loops.C is not None:
             figs[f"design_KS_{axis}"] = _fig_bound(loops, c.weights.get("W_u"), "KS",
-                                                   "|C S| [dB re N/(m/s²)]")
+                                                   "|C S| [dB re N/(m/s²)]", c.gamma)
         figs[f"design_C_{axis}"] = _fig_controller(loops)
         figs[f"design_nyquist_{axis}"] = _fig_nyquist(loops)
         figs[f"design_poles_{axis}"] = _fig_poles(design, ident, axis)

@@ -15,7 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from ..io.byproducts import write_text
-from ..plotting import decimated, figure, joined, log_grid, save_png
+from ..plotting import decimated, figure, joined, log_grid, phase_deg, save_png
+
+#: the Bode plots' phases share the branch at this frequency [Hz] (:func:`phase_deg`)
+PHASE_REF_HZ = 10.0
 
 __all__ = ["write_report", "format_table", "FIGURES"]
 
@@ -157,7 +160,7 @@ def _fig_freq(A, summary):
         fig, axs = _figure((7, 5), 2, sharex=True)
         axs[0].semilogx(*decimated(fa["freq_hz"], _db(fa["F"])))
         axs[0].set_ylabel("|F| [dB]")
-        axs[1].semilogx(*decimated(fa["freq_hz"], np.degrees(np.unwrap(np.angle(fa["F"])))))
+        axs[1].semilogx(*decimated(fa["freq_hz"], phase_deg(fa["F"])))
         axs[1].set_ylabel("phase [deg]")
         axs[1].set_xlabel("f [Hz]")
         log_grid(*axs)
@@ -172,11 +175,11 @@ def _fig_freq(A, summary):
         fm, P = meas["freq_hz"][1:], meas["P"][:, 1:]
         axs[0].semilogx(*joined(fm, _db(P)), color="0.6", lw=0.6,
                         label=f"measured, {P.shape[0]} configurations")
-        axs[1].semilogx(*joined(fm, np.degrees(np.unwrap(np.angle(P)))), color="0.6", lw=0.6)
+        axs[1].semilogx(*joined(fm, phase_deg(P, fm, PHASE_REF_HZ)), color="0.6", lw=0.6)
     if nom is not None:
         fn, G = nom["freq_hz"][1:], nom["G_nom"][1:]
         axs[0].semilogx(*decimated(fn, _db(G)), "C3", label="nominal model")
-        axs[1].semilogx(*decimated(fn, np.degrees(np.unwrap(np.angle(G)))), "C3")
+        axs[1].semilogx(*decimated(fn, phase_deg(G, fn, PHASE_REF_HZ)), "C3")
     if meas is not None or nom is not None:
         axs[0].legend(fontsize=7)
     axs[0].set_ylabel(f"|3p''_{axis}/3f_{axis}| [dB]")
@@ -200,7 +203,7 @@ def _fig_freq(A, summary):
             y = _db(L) if key == "L" else -_db(1.0 + L)
             axs[0].semilogx(*draw(fq[1:], y), **kw)
             if key == "L":
-                axs[1].semilogx(*draw(fq[1:], np.degrees(np.unwrap(np.angle(L)))), **kw)
+                axs[1].semilogx(*draw(fq[1:], phase_deg(L, fq[1:], PHASE_REF_HZ)), **kw)
 
         if meas is not None:
             curve(meas["freq_hz"], meas["L"], color="0.65", lw=0.6, label="measured configs")
@@ -368,13 +371,15 @@ th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
 th { background: #eee; } td:first-child { text-align: left; }
 .fail { color: #b00; font-weight: bold; } .pass { color: #070; } .miss { color: #a60; }
 figure { margin: 1.5em 0; } figcaption { font-size: 0.9em; color: #444; margin-top: 0.3em; }
-img { display: block; width: 100%; max-width: 960px; height: auto; border: 1px solid #ddd; }
+img { display: block; max-width: 100%; height: auto; border: 1px solid #ddd; }
+table.results td { text-align: left; } table.results td.num { white-space: nowrap; }
 pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
 details { margin: 0.8em 0; } summary { cursor: pointer; font-weight: bold; }
 """
 
-#: figure resolution of the report [dpi]: a 7-8 in figure is about 800-900 px wide
-REPORT_DPI = 110
+#: figure resolution of the report [dpi]: a 7-8 in figure is 840-960 px wide, shown at its
+#: natural size (wider ones are scaled down to the page)
+REPORT_DPI = 120
 
 #: (anchor, title, figure stems) of the report's figure sections, in reading order
 _SECTIONS = (
@@ -446,8 +451,8 @@ def time_domain_rows(summary: dict) -> list[tuple[str, str, str, str, bool | Non
 
 
 def _html_time_table(summary):
-    out = ["<table><tr><th>check</th><th>target</th><th>achieved</th><th>pass</th>"
-           "<th>decides the verdict</th></tr>"]
+    out = ["<table class='results'><tr><th>check</th><th>target</th><th>achieved</th>"
+           "<th>pass</th><th>decides the verdict</th></tr>"]
     for _, what, target, got, ok, required in time_domain_rows(summary):
         if ok is None:
             cls, word = "", "-"
@@ -455,7 +460,7 @@ def _html_time_table(summary):
             cls, word = "pass", "yes"
         else:
             cls, word = ("fail", "NO") if required else ("miss", "no (target)")
-        out.append(f"<tr><td>{html.escape(what)}</td><td>{html.escape(target)}</td>"
+        out.append(f"<tr><td>{html.escape(what)}</td><td class='num'>{html.escape(target)}</td>"
                    f"<td>{html.escape(got)}</td><td class='{cls}'>{word}</td>"
                    f"<td>{'yes' if required else 'no'}</td></tr>")
     out.append("</table>")
@@ -463,7 +468,7 @@ def _html_time_table(summary):
 
 
 def _html_design_table(rows):
-    out = ["<table><tr><th>axis</th><th>γ</th><th>order of C</th><th>order of C·F</th>"
+    out = ["<table><tr><th>axis</th><th>γ (H∞ norm)</th><th>order of C</th><th>order of C·F</th>"
            "<th>nominal mode [Hz]</th><th>ζ</th></tr>"]
     for r in rows:
         out.append(f"<tr><td>{html.escape(r['axis'])}</td><td>{r['gamma']:.3f}</td>"
@@ -539,12 +544,12 @@ def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=
     if design_caps:
         sections.append(("design", "Design", design_table, tuple(design_caps)))
     for anchor, title, stems in _SECTIONS:
-        lead = {"frequency": "<h3>Loops on the measured FRFs</h3>" + _html_table(summary),
-                "time": "<h3>Results</h3>" + _html_time_table(summary)}.get(anchor, "")
+        lead = {"frequency": "<h3>Loops on the measured FRFs</h3>" + _html_table(summary)
+                }.get(anchor, "")
         sections.append((anchor, title, lead, tuple(s for s in stems if s in figs)))
     prov = dict(provenance or {})
     cfg_text = prov.pop("config_toml", None)
-    toc = ["<li><a href='#verdict'>Verdict</a></li>"]
+    toc = ["<li><a href='#verdict'>Verdict and time-domain results</a></li>"]
     toc += [f"<li><a href='#{a}'>{html.escape(t)}</a></li>" for a, t, _, _ in sections]
     toc.append("<li><a href='#provenance'>Provenance and configuration</a></li>")
     verdict = (f"<p class='{'pass' if summary.get('passed') else 'fail'}'>"
@@ -554,7 +559,8 @@ def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=
              "<title>rrrvib validation report</title>", f"<style>{_CSS}</style></head><body>",
              "<h1>rrrvib validation report</h1>",
              "<nav><strong>Contents</strong><ol>", *toc, "</ol></nav>",
-             "<section id='verdict'><h2>Verdict</h2>", verdict, "</section>"]
+             "<section id='verdict'><h2>Verdict and time-domain results</h2>", verdict,
+             _html_time_table(summary), "</section>"]
     for anchor, title, lead, stems in sections:
         parts.append(f"<section id='{anchor}'><h2>{html.escape(title)}</h2>{lead}")
         parts += [_html_figure(stem, captions[stem]) for stem in stems]
