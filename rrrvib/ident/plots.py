@@ -80,7 +80,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         for ax_ in (m_ax, p_ax) if opts is not None else ():  # the band the models are fitted on
             ax_.axvspan(opts.fit_f_min_hz, opts.fit_f_max_hz, color="C2", alpha=0.07, lw=0,
                         label="fit band" if ax_ is m_ax else None)
-        m_ax.legend(loc="lower right", fontsize=8)
+        m_ax.legend(loc="upper left", fontsize=8)
         m_ax.set_ylabel(f"|p̈{axis}/f{axis}| [dB (m/s²)/N]")
         p_ax.set_ylabel("phase [deg]")
         p_ax.set_xlabel("frequency [Hz]")

@@ -372,7 +372,8 @@ th { background: #eee; } td:first-child { text-align: left; }
 .fail { color: #b00; font-weight: bold; } .pass { color: #070; } .miss { color: #a60; }
 figure { margin: 1.5em 0; } figcaption { font-size: 0.9em; color: #444; margin-top: 0.3em; }
 img { display: block; max-width: 100%; height: auto; border: 1px solid #ddd; }
-table.results td { text-align: left; } table.results td.num { white-space: nowrap; }
+table.results td, table.results th { text-align: left; }
+table.results td.num, table.results td.word { white-space: nowrap; }
 pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
 details { margin: 0.8em 0; } summary { cursor: pointer; font-weight: bold; }
 """
@@ -425,7 +426,7 @@ def time_domain_rows(summary: dict) -> list[tuple[str, str, str, str, bool | Non
     req = set(summary.get("requirements", o.get("requirements", [])))
     mm = (lambda v: None if v is None else 1e3 * v)
     um = (lambda v: None if v is None else 1e6 * v)
-    rows = [("frequency_cases", "every frequency-domain case (table above)",
+    rows = [("frequency_cases", "every frequency-domain case (table in Frequency domain)",
              "all pass", f"{sum(bool(c.get('passed')) for c in summary.get('cases', []))} of "
                          f"{len(summary.get('cases', []))} pass")]
     for key, what, sfx in (("psd_peak_reduction", "y3 PSD peak reduction", ""),
@@ -461,7 +462,7 @@ def _html_time_table(summary):
         else:
             cls, word = ("fail", "NO") if required else ("miss", "no (target)")
         out.append(f"<tr><td>{html.escape(what)}</td><td class='num'>{html.escape(target)}</td>"
-                   f"<td>{html.escape(got)}</td><td class='{cls}'>{word}</td>"
+                   f"<td>{html.escape(got)}</td><td class='word {cls}'>{word}</td>"
                    f"<td>{'yes' if required else 'no'}</td></tr>")
     out.append("</table>")
     return "".join(out)
