@@ -243,7 +243,7 @@ def main(argv=None) -> int:
         loaded = sum(1 for i in record.get("images", []) if i["naturalWidth"] > 0)
         print(f"browser: {len(record.get('sections', {}))} sections, {loaded} of "
               f"{len(record.get('images', []))} images loaded, "
-              f"{len(record.get('resources', []))} resources fetched, all inside the folder"
+              "no request outside the folder (network off)"
               if not found else "browser: see the problems below")
         for sec, shot in record.get("shots", {}).items():
             print(f"screenshot {sec}: {shot['path']} {shot['size_px'][0]}x{shot['size_px'][1]}")

@@ -155,6 +155,7 @@ def _fig_uncertainty(design, ident, axis, f):
         ax.semilogx(*decimated(f, _db(freqresp_points(c.weights["W_t"], f))), "C1--", lw=1.0,
                     label="|W_t| (synthesis)")
     ax.set_ylim(-60.0, max(10.0, float(np.max(W_db)) + 15.0))
+    ax.set_xlim(f[0], f[-1])
     ax.set_ylabel("relative error [dB]")
     ax.set_xlabel("f [Hz]")
     ax.legend(fontsize=7, loc="lower right")
