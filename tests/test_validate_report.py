@@ -15,6 +15,7 @@ import check_report
 from rrrvib.io.ident_file import IdentAxis, IdentResult
 from rrrvib.io.synth_file import SynthAxis, SynthDesign
 from rrrvib.validate import run_validation, write_report
+from rrrvib.validate.options import ValidationSetup
 from rrrvib.validate.report import time_domain_rows
 from test_validate_run import DT, FS, TINY, _design, _frf, _plant
 
@@ -49,7 +50,8 @@ def _typed(gain=-20.0):
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     gain = -20.0
-    res = run_validation(_design(gain), _frf(), {"seed": 3, "validate": dict(TINY)})
+    res = run_validation(_design(gain), _frf(),
+                         ValidationSetup.from_config({"seed": 3, "validate": dict(TINY)}))
     design, ident = _typed(gain)
     out = tmp_path_factory.mktemp("run")
     index = write_report(res, out, {"inputs": {"synth.h5": "0" * 64},
