@@ -121,8 +121,15 @@ def test_requirements_decide_the_verdict_and_unknown_ones_are_refused():
     with pytest.raises(ConfigError, match=r"\[validate\] requirements must be a list of "
                                           r"distinct entries of 'frequency_cases'"):
         ValidateOptions.from_table({"requirements": ["frequency_cases", "letters"]})
-    summary = {"passed": True, "failed_requirements": [], "missed_targets": ["letters_error_ratio"]}
-    assert verdict_line(summary) == ("PASSED; targets not met (not required): "
-                                     "letters_error_ratio")
-    summary = {"passed": False, "failed_requirements": ["frequency_cases"], "missed_targets": []}
-    assert verdict_line(summary) == "FAILED (frequency_cases)"
+    summary = {"passed": True, "requirements": ["frequency_cases"], "failed_requirements": [],
+               "missed_targets": ["letters_error_ratio"],
+               "checks": {"frequency_cases": True, "letters_error_ratio": False},
+               "letters_rms_error_ratio": 0.867, "options": {"letters_error_ratio_min": 2.0}}
+    assert verdict_line(summary) == ("PASSED: letters error ratio before/after 0.87 < 2 "
+                                     "(target, not required)")
+    summary = {"passed": False, "requirements": ["frequency_cases"],
+               "failed_requirements": ["frequency_cases"], "missed_targets": [],
+               "checks": {"frequency_cases": False},
+               "cases": [{"name": "y: nominal", "passed": True}, {"name": "y: config 3", "passed": False}]}
+    assert verdict_line(summary) == ("FAILED: 1 of 2 frequency-domain cases fail: y: config 3 "
+                                     "(required)")

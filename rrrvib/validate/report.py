@@ -16,6 +16,7 @@ import numpy as np
 
 from ..io.byproducts import write_text
 from ..plotting import decimated, figure, joined, log_grid, save_png
+from .verdict import verdict_line
 
 __all__ = ["write_report", "format_table", "FIGURES"]
 
@@ -345,17 +346,6 @@ def format_table(summary: dict) -> str:
     out.append(f"torque-limit violations: {summary.get('torque_limit_violations')}")
     out.append(verdict_line(summary))
     return "\n".join(out)
-
-
-def verdict_line(summary: dict) -> str:
-    """``PASSED`` or ``FAILED (requirements)``, with the targets missed besides."""
-    failed = summary.get("failed_requirements",
-                         [k for k, v in summary.get("checks", {}).items() if not v])
-    missed = summary.get("missed_targets", [])
-    line = "PASSED" if summary.get("passed") else f"FAILED ({', '.join(failed)})"
-    if missed:
-        line += f"; targets not met (not required): {', '.join(missed)}"
-    return line
 
 
 _CSS = """

@@ -1,0 +1,99 @@
+"""The verdict of a validation in words: one sentence per check, from one table.
+
+Each check of :data:`rrrvib.validate.options.CHECKS` has a sentence template here, filled from
+the validation summary (``summary.json``) with the measured value, the comparison and the
+limit, and marked ``(required)`` or ``(target, not required)`` after ``[validate]
+requirements``. The terminal, ``rrrvib show`` and the report all print these sentences.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["CHECK_SENTENCES", "check_sentence", "verdict_sentences", "verdict_line"]
+
+#: check id -> (template for a pass, template for a failure); fields are those of
+#: :func:`_fields`
+CHECK_SENTENCES: dict[str, tuple[str, str]] = {
+    "frequency_cases": (
+        "all {n_cases} frequency-domain cases pass (stable, PM, |S| at the mode, max |S|)",
+        "{n_failed_cases} of {n_cases} frequency-domain cases fail: {failed_cases}"),
+    "psd_peak_reduction": (
+        "PSD reduction at the mode {psd_db} dB >= {psd_min_db} dB",
+        "PSD reduction at the mode {psd_db} dB < {psd_min_db} dB"),
+    "psd_peak_reduction_kd3": (
+        "PSD reduction at raised k_d3 {psd_kd3_db} dB >= {psd_min_db} dB",
+        "PSD reduction at raised k_d3 {psd_kd3_db} dB < {psd_min_db} dB"),
+    "letters_error_ratio": (
+        "letters error ratio before/after {ratio} >= {ratio_min}",
+        "letters error ratio before/after {ratio} < {ratio_min}"),
+    "torque_limits": (
+        "no torque-limit violation",
+        "{violations} torque-limit violation(s)"),
+}
+
+
+def _num(value, spec: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return format(value, spec)
+
+
+def _fields(summary: dict) -> dict:
+    opts = summary.get("options", {})
+    cases = summary.get("cases", [])
+    failed = [str(c.get("name")) for c in cases if not c.get("passed")]
+    return {"n_cases": len(cases), "n_failed_cases": len(failed),
+            "failed_cases": ", ".join(failed[:4]) + (", ..." if len(failed) > 4 else ""),
+            "psd_db": _num(summary.get("psd_peak_reduction_db"), ".1f"),
+            "psd_kd3_db": _num(summary.get("psd_peak_reduction_db_kd3"), ".1f"),
+            "psd_min_db": _num(opts.get("psd_reduction_min_db"), "g"),
+            "ratio": _num(summary.get("letters_rms_error_ratio"), ".2f"),
+            "ratio_min": _num(opts.get("letters_error_ratio_min"), "g"),
+            "violations": summary.get("torque_limit_violations", "-")}
+
+
+def check_sentence(check: str, summary: dict) -> str:
+    """The sentence for ``check`` of the validation ``summary``, with its status.
+
+    Examples
+    --------
+    >>> s = {"checks": {"psd_peak_reduction_kd3": False}, "requirements": [],
+    ...      "psd_peak_reduction_db_kd3": 19.78, "options": {"psd_reduction_min_db": 20.0}}
+    >>> check_sentence("psd_peak_reduction_kd3", s)
+    'PSD reduction at raised k_d3 19.8 dB < 20 dB (target, not required)'
+    """
+    passed = summary.get("checks", {}).get(check)
+    templates = CHECK_SENTENCES.get(check)
+    if templates is None:
+        text = f"{check} {'passed' if passed else 'failed'}"
+    else:
+        text = templates[0 if passed else 1].format(**_fields(summary))
+    required = check in summary.get("requirements", summary.get("failed_requirements", []))
+    return f"{text} ({'required' if required else 'target, not required'})"
+
+
+def verdict_sentences(summary: dict) -> list[str]:
+    """One sentence per check: the failed requirements first, then the missed targets, then
+    the checks that pass."""
+    checks = summary.get("checks", {})
+    failed = summary.get("failed_requirements", [k for k, v in checks.items() if not v])
+    missed = [k for k in summary.get("missed_targets", []) if k not in failed]
+    rest = [k for k in checks if k not in failed and k not in missed]
+    return [check_sentence(k, summary) for k in (*failed, *missed, *rest)]
+
+
+def verdict_line(summary: dict) -> str:
+    """``PASSED`` or ``FAILED``, with the failed requirements and the missed targets in words.
+
+    Examples
+    --------
+    >>> verdict_line({"passed": True, "checks": {"torque_limits": True}})
+    'PASSED'
+    """
+    checks = summary.get("checks", {})
+    failed = summary.get("failed_requirements", [k for k, v in checks.items() if not v])
+    missed = [k for k in summary.get("missed_targets", []) if k not in failed]
+    line = "PASSED" if summary.get("passed") else "FAILED"
+    parts = [check_sentence(k, summary) for k in (*failed, *missed)]
+    return line + (": " + "; ".join(parts) if parts else "")
