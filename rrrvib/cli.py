@@ -111,7 +111,12 @@ def stage_command(stage: str):
 
     def decorate(fn):
         @functools.wraps(fn)
-        def wrapper(*args, debug: bool = False, **kwargs):
+        def wrapper(*args, quiet: bool = False, verbose: bool = False, **kwargs):
+            with _stage_summary(kwargs.get("output"), quiet, verbose):
+                return run_body(*args, **kwargs)
+
+        @functools.wraps(fn)
+        def run_body(*args, debug: bool = False, **kwargs):
             if debug:
                 return fn(*args, **kwargs)
             try:
@@ -121,7 +126,7 @@ def stage_command(stage: str):
                 shown = set()
                 for w in caught:
                     text = str(w.message).splitlines()[0] if str(w.message) else w.category.__name__
-                    if text not in shown:
+                    if text not in shown and not _QUIET:
                         shown.add(text)
                         click.echo(f"rrrvib {stage}: warning: {text}", err=True)
                 return result
@@ -144,7 +149,43 @@ def stage_command(stage: str):
     return decorate
 
 
+_QUIET = False  # -q: nothing but errors (no summary, warnings or progress bars)
+
+
+@contextlib.contextmanager
+def _stage_summary(output, quiet: bool, verbose: bool):
+    """Print what the stage found when it ends (:func:`rrrvib.show.stage_summary_lines`):
+    the headline numbers of ``output``, the files written, the elapsed time; ``quiet`` drops
+    everything but errors."""
+    import time
+
+    global _QUIET
+    from .io import atomic
+
+    _QUIET, start = quiet, time.perf_counter()
+    with open(os.devnull, "w") as devnull, \
+            contextlib.redirect_stdout(devnull) if quiet else contextlib.nullcontext():
+        yield
+    if quiet or not output or not Path(output).is_file():
+        return
+    from .show import stage_summary_lines
+
+    try:
+        lines = stage_summary_lines(output, atomic.committed, time.perf_counter() - start,
+                                    verbose=verbose)
+    except RrrvibError as exc:
+        lines = [f"wrote {output} (no summary: {exc})"]
+    click.echo("\n".join(lines))
+
+
+def verbosity_options(fn):
+    fn = click.option("-v", "--verbose", is_flag=True,
+                      help="Also print the provenance of the output.")(fn)
+    return click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")(fn)
+
+
 def common_options(fn):
+    fn = verbosity_options(fn)
     fn = click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")(fn)
     fn = click.option("--force", is_flag=True, help="Overwrite an existing output file.")(fn)
     fn = click.option("--seed", type=int, default=None,
@@ -159,7 +200,7 @@ def _progress(label: str):
     state: dict = {}
 
     def update(done: int, total: int) -> None:
-        if not sys.stderr.isatty():
+        if _QUIET or not sys.stderr.isatty():
             return
         if "bar" not in state:
             state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
@@ -205,8 +246,7 @@ def excite(config_path, output, seed, force):
     from .excite.stage import run_excite
 
     cfg, text = with_seed(*load_config(config_path), seed)
-    path = run_excite(cfg, text, output, force=force, progress=_progress("excite"))
-    click.echo(f"wrote {path}")
+    run_excite(cfg, text, output, force=force, progress=_progress("excite"))
 
 
 @main.command("import")
@@ -226,8 +266,7 @@ def import_(manifest, config_path, output, seed, force):
     else:
         cfg, text = load_config(config_path)
     cfg, text = with_seed(cfg, text, seed)
-    path = run_import(manifest, text, cfg["seed"], output, force=force)
-    click.echo(f"wrote {path}")
+    run_import(manifest, text, cfg["seed"], output, force=force)
 
 
 def _start_reading(stage: str, path):
@@ -259,7 +298,7 @@ def _run_on_file(stage, input_file, config_path, seed, output, force, module, fu
     pending = _start_reading(stage, input_file)
     run = getattr(importlib.import_module(module, __package__), function)
     art, cfg, text = _stage_config(config_path, seed, input_file, lambda _p: pending.result())
-    click.echo(f"wrote {run(art, cfg, text, output, force=force)}")
+    run(art, cfg, text, output, force=force)
 
 
 _config_option = click.option(
@@ -372,6 +411,24 @@ def _export(synth_file, out_dir, kind, force):
     else:
         paths = export_csv(synth_file, out_dir, force=force)
     click.echo(f"wrote {len(paths)} files into {out_dir}")
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--no-arrays", is_flag=True, help="Leave out the list of datasets.")
+@click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
+@stage_command("show")
+def show(file, no_arrays):
+    """What a stage file holds: stage, provenance, headline numbers, datasets with shapes and
+    units.
+
+    \b
+    Example:
+      rrrvib show runs/default/synth.h5
+    """
+    from .show import show_lines
+
+    click.echo("\n".join(show_lines(file, arrays=not no_arrays)))
 
 
 def raise_failed():

@@ -179,6 +179,24 @@ def show_lines(path, *, arrays: bool = True) -> list[str]:
     return out
 
 
+def _grouped(files) -> list[str]:
+    """Paths in the order written, those in a sub-directory of the first one's folder counted
+    as ``dir/ (n files)``."""
+    files = list(dict.fromkeys(Path(f) for f in files))
+    base = files[0].parent
+    out, dirs = [], {}
+    for f in files:
+        sub = f.parent
+        if sub == base or base not in sub.parents:
+            out.append(str(f))
+        else:
+            if sub not in dirs:
+                out.append(sub)
+            dirs[sub] = dirs.get(sub, 0) + 1
+    return [f"{p}/ ({dirs[p]} file{'s' if dirs[p] > 1 else ''})" if isinstance(p, Path) else p
+            for p in out]
+
+
 def stage_summary_lines(output, files, elapsed_s: float, *, verbose: bool = False) -> list[str]:
     """What a stage prints when it ends: the headline numbers of ``output``, the files the
     stage wrote (``files``, paths) and its elapsed time; ``verbose`` adds the provenance."""
@@ -186,11 +204,7 @@ def stage_summary_lines(output, files, elapsed_s: float, *, verbose: bool = Fals
     out = list(headline_lines(art, table=False))
     if verbose:
         out += provenance_lines(art)
-    seen: list[str] = []
-    for f in files:
-        if str(f) not in seen:
-            seen.append(str(f))
-    if seen:
-        out.append("wrote " + ", ".join(seen))
+    if files:
+        out.append("wrote " + ", ".join(_grouped(files)))
     out.append(f"elapsed {elapsed_s:.1f} s")
     return out
