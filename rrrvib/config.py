@@ -84,3 +84,76 @@ def with_seed(cfg: dict, text: str, seed: int | None) -> tuple[dict, str]:
         raise ConfigError("--seed: cannot override the seed of this configuration text; "
                           "write it as a plain top-level 'seed = N' line")
     return cfg, new
+
+
+def _toml_value(value, where: str) -> str:
+    import json
+    import math
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")) \
+            if not math.isfinite(value) else repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v, where) for v in value) + "]"
+    raise ConfigError(f"{where}: cannot be written as TOML: {type(value).__name__} {value!r}")
+
+
+def _toml_table(name: str, table: dict) -> list[str]:
+    lines = [f"[{name}]"]
+    subtables = []
+    for key, value in table.items():
+        if isinstance(value, dict):
+            subtables.append((f"{name}.{key}", value))
+        else:
+            lines.append(f"{key} = {_toml_value(value, f'[{name}] {key}')}")
+    for sub, value in subtables:
+        lines += ["", *_toml_table(sub, value)]
+    return lines
+
+
+def dump_config(cfg: dict) -> str:
+    """TOML text of a configuration dict (``seed`` and the tables of :data:`SECTIONS`), such
+    that ``parse_config(dump_config(cfg))`` gives ``cfg`` back; empty tables are left out.
+
+    Examples
+    --------
+    >>> print(dump_config({"seed": 3, "synth": {"axes": ["y"], "backoff": 1.1}}))
+    seed = 3
+    <BLANKLINE>
+    [synth]
+    axes = ["y"]
+    backoff = 1.1
+    <BLANKLINE>
+    """
+    lines = [f"seed = {_toml_value(cfg['seed'], 'seed')}"] if "seed" in cfg else []
+    for name, table in cfg.items():
+        if name == "seed" or not table:
+            continue
+        if not isinstance(table, dict):
+            raise ConfigError(f"[{name}] must be a table (a dict), got {type(table).__name__}")
+        lines += ["", *_toml_table(name, table)]
+    return "\n".join(lines) + "\n"
+
+
+def merged_config(base_text: str, overrides: dict | None, source: str) -> tuple[dict, str]:
+    """``(cfg, text)`` of the configuration ``base_text`` with the tables of ``overrides``
+    (a dict shaped like a parsed configuration) merged in key by key."""
+    base = parse_config(base_text, source)
+    if not overrides:
+        return base, base_text
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"config must be a dict of tables, got {type(overrides).__name__}")
+    merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for name, value in overrides.items():
+        if isinstance(value, dict) and isinstance(merged.get(name), dict):
+            merged[name].update(value)
+        else:
+            merged[name] = value
+    text = dump_config(merged)
+    return parse_config(text, f"{source} with the given config"), text

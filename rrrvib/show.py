@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import DataFormatError
 from .headline import headline_lines
-from .io.artifact import Artifact, read_artifact
+from .io.artifact import Artifact, file_stage, read_artifact
 from .io.provenance import recorded_inputs
 from .io.schema import Unloaded
 
@@ -33,36 +33,9 @@ _NAMED_UNITS = {"frf/H": "(m/s^2)/N", "frf/variance": "((m/s^2)/N)^2", "frf/cohe
 
 
 def read_any(path) -> Artifact:
-    """Read the rrrvib stage file at ``path`` whatever its stage, leaving large datasets on
-    disk (their shapes and types are read).
-
-    Raises
-    ------
-    DataFormatError
-        No such file, not HDF5, or not an rrrvib stage file (no ``stage`` root attribute
-        naming a known stage).
-    """
-    import h5py
-
-    from .io.schema import SCHEMAS
-
-    path = Path(path)
-    if not path.is_file():
-        raise DataFormatError(f"{path}: " + ("is a directory, expected an HDF5 file"
-                                             if path.is_dir() else "file not found"))
-    if not h5py.is_hdf5(path):
-        raise DataFormatError(f"{path}: not an HDF5 file")
-    try:
-        with h5py.File(path, "r") as fh:
-            stage = fh.attrs.get("stage")
-    except OSError as exc:
-        raise DataFormatError(f"{path}: unreadable HDF5 content: {exc}") from None
-    if isinstance(stage, bytes):
-        stage = stage.decode()
-    if not isinstance(stage, str) or stage not in SCHEMAS:
-        raise DataFormatError(f"{path}: not an rrrvib stage file (root attribute 'stage' is "
-                              f"{stage!r}; expected one of {', '.join(SCHEMAS)})")
-    return read_artifact(path, stage, only=(), check_provenance=False)
+    """Read the rrrvib stage file at ``path`` whatever its stage (:func:`file_stage`), leaving
+    large datasets on disk (their shapes and types are read)."""
+    return read_artifact(path, file_stage(path), only=(), check_provenance=False)
 
 
 def _input_status(rec: dict) -> str:

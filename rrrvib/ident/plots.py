@@ -11,7 +11,7 @@ from ..plotting import envelope_indices, figure, joined as _joined, log_grid as 
 from ..plotting import write_pngs as save_figures
 from .uncertainty import frequency_response
 
-__all__ = ["write_identify_figures", "render_identify_figures", "save_figures",
+__all__ = ["identify_figures", "write_identify_figures", "render_identify_figures", "save_figures",
            "envelope_indices"]
 
 #: Fixed margins (inches) of the two-panel and the one-panel figures.
@@ -37,6 +37,17 @@ def figure_names(axes) -> list[str]:
 def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     """The identify figures as ``(file name, PNG bytes)``, in memory: no file is touched, so
     they can be drawn while the stage's main file is being written."""
+    return [(name, png_bytes(fig)) for name, fig in identify_figures(res)]
+
+
+def identify_figures(res: dict) -> list[tuple[str, object]]:
+    """The identify figures as ``(file name, matplotlib Figure)``: the band-pass (Fig. 8), and
+    per axis the FRFs with the fits and the nominal model (Fig. 9) and the coherence.
+
+    ``res``: :func:`rrrvib.ident.identify.identify`'s result, or the same keys (``filter``
+    with ``fs_hz`` and ``sos``, ``freq_hz``, ``axes``, ``H``, ``coherence``, per axis
+    ``models`` and ``G_nom``) as :func:`rrrvib.api.plot` builds them from a file.
+    """
     from scipy.signal import sosfreqz
 
     paths = []
@@ -52,7 +63,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
     ax2.set_xlabel("frequency [Hz]")
     _grid(ax1, ax2)
     fig.suptitle("Fig. 8: accelerometer band-pass (yulewalk)")
-    paths.append(("fig08_filter.png", png_bytes(fig)))
+    paths.append(("fig08_filter.png", fig))
     f = res["freq_hz"]
     opts = res.get("options")
     f_model = np.geomspace(max(f[0], 1e-3), f[-1], 2000)
@@ -78,7 +89,7 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
         fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
-        paths.append((f"fig09_frf_{axis}.png", png_bytes(fig)))
+        paths.append((f"fig09_frf_{axis}.png", fig))
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
         ax.set_ylim(0, 1.05)
@@ -86,6 +97,6 @@ def render_identify_figures(res: dict) -> list[tuple[str, bytes]]:
         ax.set_ylabel("coherence")
         _grid(ax)
         fig.suptitle(f"Coherence of p̈{axis}/f{axis}")
-        paths.append((f"coherence_{axis}.png", png_bytes(fig)))
+        paths.append((f"coherence_{axis}.png", fig))
     return paths
 

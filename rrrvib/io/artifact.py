@@ -228,6 +228,31 @@ def root_attrs(path) -> dict:
         return {k: _attr(v) for k, v in fh.attrs.items()}
 
 
+def file_stage(path) -> str:
+    """The stage of the rrrvib file at ``path`` (its root attribute ``stage``).
+
+    Raises
+    ------
+    DataFormatError
+        No such file, not HDF5, or no ``stage`` attribute naming a known stage.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFormatError(f"{path}: " + ("is a directory, expected an HDF5 file"
+                                             if path.is_dir() else "file not found"))
+    try:
+        if not h5py.is_hdf5(path):
+            raise DataFormatError(f"{path}: not an HDF5 file")
+        with h5py.File(path, "r") as fh:
+            stage = _attr(fh.attrs.get("stage"))
+    except OSError as exc:
+        raise DataFormatError(f"{path}: unreadable HDF5 content: {exc}") from None
+    if not isinstance(stage, str) or stage not in SCHEMAS:
+        raise DataFormatError(f"{path}: not an rrrvib stage file (root attribute 'stage' is "
+                              f"{stage!r}; expected one of {', '.join(SCHEMAS)})")
+    return stage
+
+
 def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None) -> Artifact:
     """Open, load and validate an artifact of ``stage``.
 

@@ -8,12 +8,14 @@ read by the identify stage. Layout: ``docs/data-format.md``; schema: :data:`SCHE
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .artifact import Artifact, read_artifact
 
-__all__ = ["STAGE", "UNITS", "excite_tree", "read_excite", "excitation_arrays"]
+__all__ = ["STAGE", "UNITS", "ExciteData", "excite_tree", "read_excite", "excitation_arrays",
+           "excitation"]
 
 STAGE = "excite"
 
@@ -67,3 +69,42 @@ def excitation_arrays(art: Artifact) -> dict:
     return {"fs_hz": float(ex["fs_hz"]), "axes": [str(a) for a in np.atleast_1d(ex["axes"])],
             "q_config_rad": ex["q_config_rad"], "force_3_n": ex["force_3_n"],
             "accel_3_m_s2": ex["accel_3_m_s2"]}
+
+
+@dataclass(frozen=True)
+class ExciteData:
+    """An excitation dataset as read back.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The file it was read from.
+    source : str
+        ``"twin"`` (``rrrvib excite``) or ``"import"`` (``rrrvib import``).
+    fs_hz : float
+        Sampling frequency [Hz].
+    axes : tuple of str
+        The excited force axes, in the order of the arrays' second index.
+    q_config_rad : numpy.ndarray
+        (n_configs, 3) joint angles of each configuration [rad].
+    force_3_n, accel_3_m_s2 : numpy.ndarray
+        (n_configs, n_axes, n_samples, 3) tip force [N] and accelerometer output [m/s^2],
+        frame 3.
+    """
+
+    path: object
+    source: str
+    fs_hz: float
+    axes: tuple
+    q_config_rad: np.ndarray = field(repr=False)
+    force_3_n: np.ndarray = field(repr=False)
+    accel_3_m_s2: np.ndarray = field(repr=False)
+
+
+def excitation(art: Artifact) -> ExciteData:
+    """The :class:`ExciteData` of an excitation artifact (already read and checked)."""
+    arrays = excitation_arrays(art)
+    return ExciteData(path=art.path, source=str(art.get("excite/@source")),
+                      fs_hz=arrays["fs_hz"], axes=tuple(arrays["axes"]),
+                      q_config_rad=np.asarray(arrays["q_config_rad"], float),
+                      force_3_n=arrays["force_3_n"], accel_3_m_s2=arrays["accel_3_m_s2"])

@@ -126,6 +126,8 @@ class SynthAxis:
         The achieved H-infinity norm of the weighted closed loop.
     verification : dict
         The verification record (a pass: :func:`check_verification`).
+    mode_freq_hz : float or None
+        The first mode of the nominal model [Hz], where ``|S|`` is judged.
     """
 
     K_impl: object
@@ -133,6 +135,12 @@ class SynthAxis:
     W_m: object
     gamma: float
     verification: dict = field(repr=False)
+    mode_freq_hz: float | None = None
+
+    @property
+    def K(self):
+        """:attr:`K_impl`, the name python-control's ``hinfsyn`` gives a controller."""
+        return self.K_impl
 
 
 @dataclass(frozen=True)
@@ -192,7 +200,8 @@ def _design(art: Artifact) -> SynthDesign:
             G_nom=tf_from_arrays(art.get(f"{plant}/nominal/num"), art.get(f"{plant}/nominal/den")),
             W_m=tf_from_arrays(art.get(f"{plant}/uncertainty/num"),
                                art.get(f"{plant}/uncertainty/den")),
-            gamma=float(grp["gamma"]), verification=record)
+            gamma=float(grp["gamma"]), verification=record,
+            mode_freq_hz=grp.get("@attrs", {}).get("mode_freq_hz"))
     F_ba = (np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float))
     return SynthDesign(path=art.path, fs_hz=fs, axes=axes, F_ba=F_ba, controllers=controllers)
 

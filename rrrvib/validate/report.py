@@ -18,7 +18,7 @@ from ..io.byproducts import write_text
 from ..plotting import decimated, figure, joined, log_grid, save_png
 from .verdict import verdict_line
 
-__all__ = ["write_report", "format_table", "FIGURES"]
+__all__ = ["write_report", "validation_figures", "format_table", "FIGURES"]
 
 #: file stem -> caption (paper figure numbers)
 FIGURES = {
@@ -377,6 +377,16 @@ def report_paths(out_dir) -> list[Path]:
     return [rep / "index.html"] + [rep / f"{stem}.png" for stem in FIGURES]
 
 
+def validation_figures(summary: dict, arrays: dict) -> dict:
+    """The report's figures (file stem -> matplotlib Figure, captions in :data:`FIGURES`) from a
+    validation's summary and arrays (:class:`rrrvib.io.validate_file.ValidationResult`)."""
+    figs = {}
+    figs.update(_fig_task(arrays, summary))
+    figs.update(_fig_freq(arrays, summary))
+    figs.update(_fig_letters(arrays, summary))
+    return figs
+
+
 def write_report(result: dict, out_dir, provenance: dict) -> Path:
     """Write the figures and ``report/index.html`` of a validation run.
 
@@ -399,10 +409,7 @@ def write_report(result: dict, out_dir, provenance: dict) -> Path:
     summary, A = result["summary"], result["arrays"]
     rep = Path(out_dir) / "report"
     rep.mkdir(parents=True, exist_ok=True)
-    figs = {}
-    figs.update(_fig_task(A, summary))
-    figs.update(_fig_freq(A, summary))
-    figs.update(_fig_letters(A, summary))
+    figs = validation_figures(summary, A)
     written = []
     for stem in FIGURES:
         if stem in figs:
