@@ -3,20 +3,22 @@
 From Python (see docs/api.md)::
 
     import rrrvib
-    ident = rrrvib.identify("data/excite_golden.h5")      # -> IdentResult
-    design = rrrvib.synth(ident)                           # -> SynthDesign
+    ident = rrrvib.run_identify("data/excite_golden.h5")      # -> IdentResult
+    design = rrrvib.run_synth(ident)                           # -> SynthDesign
     design.controllers["y"].K                              # control.StateSpace
     rrrvib.load("runs/default/validate.h5").summary["passed"]
 
-``load``, ``excite``, ``identify``, ``synth``, ``validate``, ``run_stage``, ``plot`` and ``show``
-are imported on first use, so that ``import rrrvib`` (and the CLI's start-up) stays cheap.
+``load``, ``run_excite``, ``run_identify``, ``run_synth``, ``run_validate``, ``run_stage`` and
+``plot`` are imported on first use, so that ``import rrrvib`` (and the CLI's start-up) stays
+cheap. (The stages' own packages are ``rrrvib.excite``, ``rrrvib.ident``, ``rrrvib.synth`` and
+``rrrvib.validate``; the functions that run them are ``run_<stage>``.)
 """
 
 __version__ = "0.1.0"
 
-__all__ = ["load", "excite", "identify", "synth", "validate", "run_stage", "plot", "show"]
+__all__ = ["load", "run_excite", "run_identify", "run_synth", "run_validate", "run_stage", "plot", "show"]
 
-_API = {"load", "excite", "identify", "synth", "validate", "run_stage", "plot"}
+_API = {"load", "run_excite", "run_identify", "run_synth", "run_validate", "run_stage", "plot"}
 
 
 def show(path) -> str:
@@ -29,7 +31,7 @@ def show(path) -> str:
     >>> print(rrrvib.show("data/excite_golden.h5").splitlines()[1])
       stage: excite (format 1), rrrvib 0.1.0, created 2026-12-14T22:33:51+00:00
     """
-    from .show import show_lines
+    from .contents import show_lines
 
     return "\n".join(show_lines(path))
 

@@ -1,6 +1,6 @@
 """rrrvib from Python: load a stage file, run a stage with a config dict, draw its figures.
 
-Each stage function takes its input as a path or as the result of :func:`load` (or of the
+Each ``run_<stage>`` function takes its input as a path or as the result of :func:`load` (or of the
 previous stage function), a ``config`` dict shaped like the TOML file (``{"synth": {"axes":
 ["y"]}}``) merged key by key into the configuration recorded in the input, and an ``output``
 path; with ``output=None`` the file is written into a new temporary directory (the stages
@@ -14,7 +14,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-__all__ = ["load", "excite", "identify", "synth", "validate", "run_stage", "plot"]
+__all__ = ["load", "run_excite", "run_identify", "run_synth", "run_validate", "run_stage", "plot"]
 
 #: stage -> default file name of its output
 _OUTPUT_NAMES = {"excite": "excite.h5", "identify": "ident.h5", "synth": "synth.h5",
@@ -109,7 +109,7 @@ def _run(stage: str, source, config, output, run):
     return load(out)
 
 
-def excite(config=None, output=None, *, force: bool = False, progress=None):
+def run_excite(config=None, output=None, *, force: bool = False, progress=None):
     """Run the force-injection experiments on the digital twin (``rrrvib excite``).
 
     Parameters
@@ -131,7 +131,7 @@ def excite(config=None, output=None, *, force: bool = False, progress=None):
     Examples
     --------
     >>> import rrrvib
-    >>> ex = rrrvib.excite(config={"excite": {"axes": ["y"], "duration_s": 2.0,
+    >>> ex = rrrvib.run_excite(config={"excite": {"axes": ["y"], "duration_s": 2.0,
     ...     "warmup_s": 0.5, "q2_grid_rad": [0.6], "q3_grid_rad": [-1.0]}})  # doctest: +SKIP
     >>> ex.force_3_n.shape  # doctest: +SKIP
     (1, 1, 2000, 3)
@@ -144,7 +144,7 @@ def excite(config=None, output=None, *, force: bool = False, progress=None):
     return load(out)
 
 
-def identify(excitation, config=None, output=None, *, force: bool = False,
+def run_identify(excitation, config=None, output=None, *, force: bool = False,
              figures: bool = False):
     """Identify the flexible dynamics from an excitation dataset (``rrrvib identify``).
 
@@ -169,7 +169,7 @@ def identify(excitation, config=None, output=None, *, force: bool = False,
     Examples
     --------
     >>> import rrrvib
-    >>> ident = rrrvib.identify("data/excite_golden.h5")       # doctest: +SKIP
+    >>> ident = rrrvib.run_identify("data/excite_golden.h5")       # doctest: +SKIP
     >>> ident.models["y"].G_nom                                # doctest: +SKIP
     TransferFunction(...)
     """
@@ -180,14 +180,14 @@ def identify(excitation, config=None, output=None, *, force: bool = False,
                                                          plots=figures))
 
 
-def synth(identification, config=None, output=None, *, force: bool = False,
+def run_synth(identification, config=None, output=None, *, force: bool = False,
           exports: bool = False, figures: bool = False):
     """Synthesize and verify the H-infinity compensator of each axis (``rrrvib synth``).
 
     Parameters
     ----------
     identification : str or pathlib.Path or IdentResult
-        The identification (its path or :func:`identify`'s / :func:`load`'s result).
+        The identification (its path or :func:`run_identify`'s / :func:`load`'s result).
     config : dict or str or pathlib.Path, optional
         Tables merged into the recorded configuration (``{"synth": {"axes": ["y"]}}``), or a
         TOML file replacing it.
@@ -205,7 +205,7 @@ def synth(identification, config=None, output=None, *, force: bool = False,
     Examples
     --------
     >>> import rrrvib
-    >>> design = rrrvib.synth("runs/default/ident.h5")         # doctest: +SKIP
+    >>> design = rrrvib.run_synth("runs/default/ident.h5")         # doctest: +SKIP
     >>> design.controllers["y"].K.dt                           # doctest: +SKIP
     0.001
     """
@@ -216,7 +216,7 @@ def synth(identification, config=None, output=None, *, force: bool = False,
                                                       exports=exports, plots=figures))
 
 
-def validate(design, config=None, output=None, *, force: bool = False, report: bool = False,
+def run_validate(design, config=None, output=None, *, force: bool = False, report: bool = False,
              progress=None):
     """Check the compensator on every measured FRF and run the paper's experiments on the twin
     (``rrrvib validate``); the verdict is ``result.summary["passed"]``.
@@ -224,7 +224,7 @@ def validate(design, config=None, output=None, *, force: bool = False, report: b
     Parameters
     ----------
     design : str or pathlib.Path or SynthDesign
-        The design file (its path or :func:`synth`'s / :func:`load`'s result); the
+        The design file (its path or :func:`run_synth`'s / :func:`load`'s result); the
         identification it records must be where it was.
     config : dict or str or pathlib.Path, optional
         Tables merged into the recorded configuration (``{"validate": {...}}``), or a TOML
@@ -246,7 +246,7 @@ def validate(design, config=None, output=None, *, force: bool = False, report: b
     Examples
     --------
     >>> import rrrvib
-    >>> res = rrrvib.validate("runs/default/synth.h5")         # doctest: +SKIP
+    >>> res = rrrvib.run_validate("runs/default/synth.h5")         # doctest: +SKIP
     >>> res.summary["passed"]                                  # doctest: +SKIP
     True
     """
@@ -260,7 +260,8 @@ def validate(design, config=None, output=None, *, force: bool = False, report: b
     return _run("validate", design, config, output, run)
 
 
-_STAGES = {"excite": excite, "identify": identify, "synth": synth, "validate": validate}
+_STAGES = {"excite": run_excite, "identify": run_identify, "synth": run_synth,
+           "validate": run_validate}
 
 
 def run_stage(stage: str, source=None, config=None, output=None, **options):
@@ -279,7 +280,7 @@ def run_stage(stage: str, source=None, config=None, output=None, **options):
     if stage not in _STAGES:
         raise ValueError(f"unknown stage {stage!r}; expected one of {', '.join(_STAGES)}")
     if stage == "excite":
-        return excite(config, output, **options)
+        return run_excite(config, output, **options)
     return _STAGES[stage](source, config, output, **options)
 
 

@@ -154,7 +154,7 @@ _QUIET = False  # -q: nothing but errors (no summary, warnings or progress bars)
 
 @contextlib.contextmanager
 def _stage_summary(output, quiet: bool, verbose: bool):
-    """Print what the stage found when it ends (:func:`rrrvib.show.stage_summary_lines`):
+    """Print what the stage found when it ends (:func:`rrrvib.contents.stage_summary_lines`):
     the headline numbers of ``output``, the files written, the elapsed time; ``quiet`` drops
     everything but errors."""
     import time
@@ -168,7 +168,7 @@ def _stage_summary(output, quiet: bool, verbose: bool):
         yield
     if quiet or not output or not Path(output).is_file():
         return
-    from .show import stage_summary_lines
+    from .contents import stage_summary_lines
 
     try:
         lines = stage_summary_lines(output, atomic.committed, time.perf_counter() - start,
@@ -426,7 +426,7 @@ def show(file, no_arrays):
     Example:
       rrrvib show runs/default/synth.h5
     """
-    from .show import show_lines
+    from .contents import show_lines
 
     click.echo("\n".join(show_lines(file, arrays=not no_arrays)))
 

@@ -139,10 +139,10 @@ def show_lines(path, *, arrays: bool = True) -> list[str]:
 
     Examples
     --------
-    >>> from rrrvib.show import show_lines
+    >>> from rrrvib.contents import show_lines
     >>> lines = show_lines("data/excite_golden.h5")
-    >>> lines[1].startswith("stage: excite")
-    True
+    >>> lines[1].split()[:2]
+    ['stage:', 'excite']
     """
     art = read_any(path)
     out = [f"{art.path}"] + [f"  {s}" for s in provenance_lines(art)]
