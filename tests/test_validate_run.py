@@ -130,6 +130,9 @@ def test_requirements_decide_the_verdict_and_unknown_ones_are_refused():
     summary = {"passed": False, "requirements": ["frequency_cases"],
                "failed_requirements": ["frequency_cases"], "missed_targets": [],
                "checks": {"frequency_cases": False},
-               "cases": [{"name": "y: nominal", "passed": True}, {"name": "y: config 3", "passed": False}]}
+               "options": {"pm_min_deg": 30.0},
+               "cases": [{"name": "y: nominal", "passed": True},
+                         {"name": "y: config 3", "passed": False, "pm_deg": 27.46,
+                          "checks": {"pm_deg": False, "s_max_db": True}}]}
     assert verdict_line(summary) == ("FAILED: 1 of 2 frequency-domain cases fail: y: config 3 "
-                                     "(required)")
+                                     "(PM 27.5 deg < 30 deg) (required)")

@@ -308,8 +308,33 @@ _COLUMNS = (("name", "case", "s"), ("stable", "stable", None), ("pm_deg", "PM [d
             ("s_max_hz", "at [Hz]", ".1f"), ("passed", "pass", None))
 
 
-def _case_cells(c):
-    return [_fmt(c.get(k), spec) if spec != "s" else str(c.get(k)) for k, _, spec in _COLUMNS]
+#: column -> (the option holding its limit, the comparison a pass satisfies)
+_LIMITS = {"pm_deg": ("pm_min_deg", ">="), "s_at_mode_db": ("s_at_mode_max_db", "<="),
+           "s_max_db": ("s_max_db", "<=")}
+
+
+def _headers(summary: dict) -> list[str]:
+    """The column headers, with the thresholds of the judged columns (``PM [deg] >= 30``)."""
+    opts = summary.get("options", {})
+    out = []
+    for key, head, _ in _COLUMNS:
+        limit, op = _LIMITS.get(key, (None, ""))
+        out.append(f"{head} {op}{opts[limit]:g}" if opts.get(limit) is not None else head)
+    return out
+
+
+def _case_cells(c, opts: dict | None = None):
+    """The cells of a case row; a failed cell shows its value and the limit (``7.04 > 7``)."""
+    opts = opts or {}
+    cells = []
+    for key, _, spec in _COLUMNS:
+        limit, op = _LIMITS.get(key, (None, ""))
+        if c.get("checks", {}).get(key) is False and opts.get(limit) is not None:
+            cells.append(f"{_fmt(c.get(key), '.2f')} {'<' if op == '>=' else '>'} "
+                         f"{opts[limit]:g}")
+        else:
+            cells.append(_fmt(c.get(key), spec) if spec != "s" else str(c.get(key)))
+    return cells
 
 
 def format_table(summary: dict) -> str:
@@ -318,8 +343,8 @@ def format_table(summary: dict) -> str:
     One row per frequency-domain case (``-`` marks a figure that is not available: no crossing,
     i.e. an infinite margin, or no reliable line), then the time-domain figures and the verdict.
     """
-    head = [h for _, h, _ in _COLUMNS]
-    rows = [_case_cells(c) for c in summary.get("cases", [])]
+    head = _headers(summary)
+    rows = [_case_cells(c, summary.get("options")) for c in summary.get("cases", [])]
     widths = [max(len(head[i]), *(len(r[i]) for r in rows)) if rows else len(head[i])
               for i in range(len(head))]
     line = "  ".join(h.ljust(w) for h, w in zip(head, widths))
@@ -361,10 +386,10 @@ pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
 
 
 def _html_table(summary):
-    head = "".join(f"<th>{html.escape(h)}</th>" for _, h, _ in _COLUMNS)
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in _headers(summary))
     rows = []
     for c in summary.get("cases", []):
-        cells = _case_cells(c)
+        cells = _case_cells(c, summary.get("options"))
         cls = "pass" if c.get("passed") else "fail"
         tds = "".join(f"<td>{html.escape(x)}</td>" for x in cells[:-1])
         rows.append(f"<tr>{tds}<td class='{cls}'>{html.escape(cells[-1])}</td></tr>")

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CHECK_SENTENCES", "check_sentence", "verdict_sentences", "verdict_line"]
+__all__ = ["CHECK_SENTENCES", "CASE_CHECK_SENTENCES", "case_failures", "check_sentence",
+           "verdict_sentences", "verdict_line"]
 
 #: check id -> (template for a pass, template for a failure); fields are those of
 #: :func:`_fields`
@@ -33,6 +34,42 @@ CHECK_SENTENCES: dict[str, tuple[str, str]] = {
 }
 
 
+#: check id of a frequency-domain case -> (sentence of its failure, its value in the case row,
+#: its limit in the options)
+CASE_CHECK_SENTENCES: dict[str, tuple[str, str | None, str | None]] = {
+    "stable": ("closed loop unstable", None, None),
+    "pm_deg": ("PM {value:.1f} deg < {limit:g} deg", "pm_deg", "pm_min_deg"),
+    "s_at_mode_db": ("|S| at the mode {value:.2f} dB > {limit:g} dB", "s_at_mode_db",
+                     "s_at_mode_max_db"),
+    "s_max_db": ("max |S| {value:.2f} dB > {limit:g} dB", "s_max_db", "s_max_db"),
+}
+
+
+def case_failures(case: dict, options: dict) -> list[str]:
+    """The failed checks of a frequency-domain case (a row of ``summary["cases"]``) in words,
+    each with the value and the limit.
+
+    Examples
+    --------
+    >>> case_failures({"checks": {"s_max_db": False, "pm_deg": True}, "s_max_db": 7.013},
+    ...               {"s_max_db": 7.0})
+    ['max |S| 7.01 dB > 7 dB']
+    """
+    out = []
+    checks = dict(case.get("checks", {}))
+    if case.get("stable") is False:
+        checks["stable"] = False
+    for check, ok in checks.items():
+        if ok is not False:
+            continue
+        template, value, limit = CASE_CHECK_SENTENCES.get(check, (f"{check} failed", None, None))
+        try:
+            out.append(template.format(value=case.get(value), limit=options.get(limit)))
+        except (TypeError, ValueError):  # a value or limit the summary does not hold
+            out.append(f"{check} failed")
+    return out
+
+
 def _num(value, spec: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
@@ -42,7 +79,8 @@ def _num(value, spec: str) -> str:
 def _fields(summary: dict) -> dict:
     opts = summary.get("options", {})
     cases = summary.get("cases", [])
-    failed = [str(c.get("name")) for c in cases if not c.get("passed")]
+    failed = [f"{c.get('name')} ({', '.join(case_failures(c, opts)) or 'failed'})"
+              for c in cases if not c.get("passed")]
     return {"n_cases": len(cases), "n_failed_cases": len(failed),
             "failed_cases": ", ".join(failed[:4]) + (", ..." if len(failed) > 4 else ""),
             "psd_db": _num(summary.get("psd_peak_reduction_db"), ".1f"),
