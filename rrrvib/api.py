@@ -219,7 +219,11 @@ def run_synth(identification, config=None, output=None, *, force: bool = False,
 def run_validate(design, config=None, output=None, *, force: bool = False, report: bool = False,
              progress=None):
     """Check the compensator on every measured FRF and run the paper's experiments on the twin
-    (``rrrvib validate``); the verdict is ``result.summary["passed"]``.
+    (``rrrvib validate``).
+
+    A validation whose requirements (``[validate] requirements``) are not all met writes
+    nothing, as on the command line, and raises; a check listed there is required, the others
+    are reported as targets.
 
     Parameters
     ----------
@@ -243,6 +247,11 @@ def run_validate(design, config=None, output=None, *, force: bool = False, repor
     -------
     rrrvib.io.validate_file.ValidationResult
 
+    Raises
+    ------
+    rrrvib.errors.RrrvibError
+        A requirement is not met (the message is the verdict in words).
+
     Examples
     --------
     >>> import rrrvib
@@ -254,8 +263,13 @@ def run_validate(design, config=None, output=None, *, force: bool = False, repor
 
     def run(art, cfg, text, out):
         check_input(art)
-        run_validate(art, cfg, text, out, force=force, report=report, progress=progress,
-                     echo=lambda _text: None)
+        table: list[str] = []
+        if not run_validate(art, cfg, text, out, force=force, report=report,
+                            progress=progress, echo=table.append):
+            from .errors import RrrvibError
+
+            raise RrrvibError(f"{art.path}: requirements not met: "
+                              f"{table[-1].splitlines()[-1] if table else 'FAILED'}")
 
     return _run("validate", design, config, output, run)
 

@@ -57,12 +57,11 @@ def design_loop(axis_design, delay_samples: int) -> DesignLoop:
 def _synth_figures(design, out_dir: Path) -> list[Path]:
     from .config import parse_config
     from .io.artifact import root_attrs
-    from .synth.design import synth_config
+    from .synth.options import SynthOptions
     from .synth.plots import loop_on_grid, plot_open_loop, plot_sensitivity
-    from .synth.stage import synth_axes
 
     text = root_attrs(design.path)["config_toml"]
-    delay = int(synth_config(synth_axes(parse_config(text))[1])["delay_samples"])
+    delay = SynthOptions.from_config(parse_config(text)).delay_samples
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for axis, c in design.controllers.items():

@@ -112,7 +112,7 @@ def test_wrong_stage_input_and_config_errors(tmp_path):
         rrrvib.run_stage("synth", tmp_path / "missing.h5")
     with pytest.raises(ConfigError, match=r"\[identify\] axes: cannot be written as TOML"):
         rrrvib.run_stage("identify", GOLDEN, config={"identify": {"axes": {1, 2}}})
-    with pytest.raises(ConfigError, match="seed must be a non-negative integer"):
+    with pytest.raises(ConfigError, match="seed must be an integer"):
         rrrvib.run_identify(GOLDEN, config={"seed": -1}, output=tmp_path / "ident.h5")
     assert not (tmp_path / "ident.h5").exists()
 

@@ -25,16 +25,22 @@ def invoke(*args):
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """identify (-v), synth, validate (-q, no report) of the stored golden dataset."""
+    """identify (-v), synth, validate (-q, no report) of the stored golden dataset; validate
+    with the frequency-domain cases as a target (on 4 configurations the raised-k_d3 case misses
+    max |S| <= 7 dB by hundredths of a dB, and a failed requirement writes nothing)."""
     d = tmp_path_factory.mktemp("run")
+    golden = (ROOT / "configs" / "golden.toml").read_text(encoding="utf-8")
+    assert golden.count("[validate]\n") == 1
+    (d / "validate.toml").write_text(golden.replace(
+        "[validate]\n", '[validate]\nrequirements = ["psd_peak_reduction", "torque_limits"]\n'))
     out = {}
     out["identify"] = invoke("identify", GOLDEN, "-c", ROOT / "configs" / "golden.toml",
                              "-o", d / "ident.h5", "-v")
     out["synth"] = invoke("synth", d / "ident.h5", "-o", d / "synth.h5")
     out["validate"] = invoke("validate", d / "synth.h5", "-o", d / "validate.h5", "--no-report",
-                             "-q")
+                             "-c", d / "validate.toml", "-q")
     for name, res in out.items():
-        assert res.exit_code in (0, 1), (name, res.output)
+        assert res.exit_code == 0, (name, res.output)
     return d, out
 
 
@@ -102,18 +108,19 @@ def test_synth_summary_and_show(run):
 
 def test_quiet_validate_prints_nothing_and_show_has_the_verdict_in_words(run):
     d, out = run
+    assert out["validate"].output == ""  # -q
     summary = json.loads(h5py.File(d / "validate.h5")["summary_json"][()])
-    # -q: nothing but the error of a verdict that fails
-    assert out["validate"].output == ("" if summary["passed"] else
-                                      f"rrrvib validate: error: {d / 'synth.h5'}: requirements "
-                                      "not met (see the table above and summary.json)\n")
     shown = invoke("show", d / "validate.h5", "--no-arrays").output
     kd3 = summary["psd_peak_reduction_db_kd3"]
     limit = summary["options"]["psd_reduction_min_db"]
     op = ">=" if kd3 >= limit else "<"
     assert f"PSD reduction at raised k_d3 {kd3:.1f} dB {op} {limit:g} dB" in shown
     assert "psd_peak_reduction_kd3" not in shown  # no identifiers in the verdict
-    assert ("PASSED" if summary["passed"] else "FAILED") in shown
+    assert summary["passed"] and "\n  PASSED" in shown
+    for case in summary["cases"]:  # a failed case is named with its failed cell and the limit
+        if not case["passed"] and not case["checks"]["s_max_db"]:
+            assert (f"{case['name']} (max |S| {case['s_max_db']:.2f} dB > "
+                    f"{summary['specs']['s_max_db']:g} dB) (target, not required)") in shown
     assert "datasets:" not in shown
 
 

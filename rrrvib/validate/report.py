@@ -16,7 +16,7 @@ import numpy as np
 
 from ..io.byproducts import write_text
 from ..plotting import decimated, figure, joined, log_grid, save_png
-from .verdict import verdict_line
+from .verdict import limits, verdict_line
 
 __all__ = ["write_report", "validation_figures", "format_table", "FIGURES"]
 
@@ -315,7 +315,7 @@ _LIMITS = {"pm_deg": ("pm_min_deg", ">="), "s_at_mode_db": ("s_at_mode_max_db", 
 
 def _headers(summary: dict) -> list[str]:
     """The column headers, with the thresholds of the judged columns (``PM [deg] >= 30``)."""
-    opts = summary.get("options", {})
+    opts = limits(summary)
     out = []
     for key, head, _ in _COLUMNS:
         limit, op = _LIMITS.get(key, (None, ""))
@@ -344,7 +344,7 @@ def format_table(summary: dict) -> str:
     i.e. an infinite margin, or no reliable line), then the time-domain figures and the verdict.
     """
     head = _headers(summary)
-    rows = [_case_cells(c, summary.get("options")) for c in summary.get("cases", [])]
+    rows = [_case_cells(c, limits(summary)) for c in summary.get("cases", [])]
     widths = [max(len(head[i]), *(len(r[i]) for r in rows)) if rows else len(head[i])
               for i in range(len(head))]
     line = "  ".join(h.ljust(w) for h, w in zip(head, widths))
@@ -389,7 +389,7 @@ def _html_table(summary):
     head = "".join(f"<th>{html.escape(h)}</th>" for h in _headers(summary))
     rows = []
     for c in summary.get("cases", []):
-        cells = _case_cells(c, summary.get("options"))
+        cells = _case_cells(c, limits(summary))
         cls = "pass" if c.get("passed") else "fail"
         tds = "".join(f"<td>{html.escape(x)}</td>" for x in cells[:-1])
         rows.append(f"<tr>{tds}<td class='{cls}'>{html.escape(cells[-1])}</td></tr>")

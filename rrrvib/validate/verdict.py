@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CHECK_SENTENCES", "CASE_CHECK_SENTENCES", "case_failures", "check_sentence",
-           "verdict_sentences", "verdict_line"]
+__all__ = ["CHECK_SENTENCES", "CASE_CHECK_SENTENCES", "limits", "case_failures",
+           "check_sentence", "verdict_sentences", "verdict_line"]
 
 #: check id -> (template for a pass, template for a failure); fields are those of
 #: :func:`_fields`
@@ -43,6 +43,12 @@ CASE_CHECK_SENTENCES: dict[str, tuple[str, str | None, str | None]] = {
                      "s_at_mode_max_db"),
     "s_max_db": ("max |S| {value:.2f} dB > {limit:g} dB", "s_max_db", "s_max_db"),
 }
+
+
+def limits(summary: dict) -> dict:
+    """The thresholds of a validation summary: its ``options`` (``[validate]``) and its
+    ``specs`` (``[specs]``: ``pm_min_deg``, ``s_at_mode_max_db``, ``s_max_db``)."""
+    return {**summary.get("options", {}), **summary.get("specs", {})}
 
 
 def case_failures(case: dict, options: dict) -> list[str]:
@@ -77,7 +83,7 @@ def _num(value, spec: str) -> str:
 
 
 def _fields(summary: dict) -> dict:
-    opts = summary.get("options", {})
+    opts = limits(summary)
     cases = summary.get("cases", [])
     failed = [f"{c.get('name')} ({', '.join(case_failures(c, opts)) or 'failed'})"
               for c in cases if not c.get("passed")]
