@@ -16,11 +16,12 @@ import numpy as np
 
 from ..io.byproducts import write_text
 from ..plotting import decimated, figure, joined, log_grid, phase_deg, save_png
+from .verdict import limits, verdict_line
 
 #: the Bode plots' phases share the branch at this frequency [Hz] (:func:`phase_deg`)
 PHASE_REF_HZ = 10.0
 
-__all__ = ["write_report", "format_table", "FIGURES"]
+__all__ = ["write_report", "validation_figures", "format_table", "FIGURES"]
 
 #: file stem -> caption (paper figure numbers)
 FIGURES = {
@@ -309,8 +310,33 @@ _COLUMNS = (("name", "case", "s"), ("stable", "stable", None), ("pm_deg", "PM [d
             ("s_max_hz", "at [Hz]", ".1f"), ("passed", "pass", None))
 
 
-def _case_cells(c):
-    return [_fmt(c.get(k), spec) if spec != "s" else str(c.get(k)) for k, _, spec in _COLUMNS]
+#: column -> (the option holding its limit, the comparison a pass satisfies)
+_LIMITS = {"pm_deg": ("pm_min_deg", ">="), "s_at_mode_db": ("s_at_mode_max_db", "<="),
+           "s_max_db": ("s_max_db", "<=")}
+
+
+def _headers(summary: dict) -> list[str]:
+    """The column headers, with the thresholds of the judged columns (``PM [deg] >= 30``)."""
+    opts = limits(summary)
+    out = []
+    for key, head, _ in _COLUMNS:
+        limit, op = _LIMITS.get(key, (None, ""))
+        out.append(f"{head} {op}{opts[limit]:g}" if opts.get(limit) is not None else head)
+    return out
+
+
+def _case_cells(c, opts: dict | None = None):
+    """The cells of a case row; a failed cell shows its value and the limit (``7.04 > 7``)."""
+    opts = opts or {}
+    cells = []
+    for key, _, spec in _COLUMNS:
+        limit, op = _LIMITS.get(key, (None, ""))
+        if c.get("checks", {}).get(key) is False and opts.get(limit) is not None:
+            cells.append(f"{_fmt(c.get(key), '.2f')} {'<' if op == '>=' else '>'} "
+                         f"{opts[limit]:g}")
+        else:
+            cells.append(_fmt(c.get(key), spec) if spec != "s" else str(c.get(key)))
+    return cells
 
 
 def format_table(summary: dict) -> str:
@@ -319,8 +345,8 @@ def format_table(summary: dict) -> str:
     One row per frequency-domain case (``-`` marks a figure that is not available: no crossing,
     i.e. an infinite margin, or no reliable line), then the time-domain figures and the verdict.
     """
-    head = [h for _, h, _ in _COLUMNS]
-    rows = [_case_cells(c) for c in summary.get("cases", [])]
+    head = _headers(summary)
+    rows = [_case_cells(c, limits(summary)) for c in summary.get("cases", [])]
     widths = [max(len(head[i]), *(len(r[i]) for r in rows)) if rows else len(head[i])
               for i in range(len(head))]
     line = "  ".join(h.ljust(w) for h, w in zip(head, widths))
@@ -347,17 +373,6 @@ def format_table(summary: dict) -> str:
     out.append(f"torque-limit violations: {summary.get('torque_limit_violations')}")
     out.append(verdict_line(summary))
     return "\n".join(out)
-
-
-def verdict_line(summary: dict) -> str:
-    """``PASSED`` or ``FAILED (requirements)``, with the targets missed besides."""
-    failed = summary.get("failed_requirements",
-                         [k for k, v in summary.get("checks", {}).items() if not v])
-    missed = summary.get("missed_targets", [])
-    line = "PASSED" if summary.get("passed") else f"FAILED ({', '.join(failed)})"
-    if missed:
-        line += f"; targets not met (not required): {', '.join(missed)}"
-    return line
 
 
 _CSS = """
@@ -396,10 +411,10 @@ _SECTIONS = (
 
 
 def _html_table(summary):
-    head = "".join(f"<th>{html.escape(h)}</th>" for _, h, _ in _COLUMNS)
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in _headers(summary))
     rows = []
     for c in summary.get("cases", []):
-        cells = _case_cells(c)
+        cells = _case_cells(c, limits(summary))
         cls = "pass" if c.get("passed") else "fail"
         tds = "".join(f"<td>{html.escape(x)}</td>" for x in cells[:-1])
         rows.append(f"<tr>{tds}<td class='{cls}'>{html.escape(cells[-1])}</td></tr>")
@@ -499,6 +514,16 @@ def _design_captions(stems):
     return out
 
 
+def validation_figures(summary: dict, arrays: dict) -> dict:
+    """The report's figures (file stem -> matplotlib Figure, captions in :data:`FIGURES`) from a
+    validation's summary and arrays (:class:`rrrvib.io.validate_file.ValidationResult`)."""
+    figs = {}
+    figs.update(_fig_task(arrays, summary))
+    figs.update(_fig_freq(arrays, summary))
+    figs.update(_fig_letters(arrays, summary))
+    return figs
+
+
 def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=None) -> Path:
     """Write the figures and ``report/index.html`` of a validation run.
 
@@ -525,10 +550,7 @@ def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=
     summary, A = result["summary"], result["arrays"]
     rep = Path(out_dir) / "report"
     rep.mkdir(parents=True, exist_ok=True)
-    figs = {}
-    figs.update(_fig_task(A, summary))
-    figs.update(_fig_freq(A, summary))
-    figs.update(_fig_letters(A, summary))
+    figs = validation_figures(summary, A)
     design_caps, design_table = {}, ""
     if design is not None and ident is not None:
         from .design_figures import design_figures, design_rows
