@@ -96,14 +96,9 @@ def identify_figures(res: dict) -> list[tuple[str, object]]:
         p_ax.set_ylabel("phase [deg]")
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
-<<<<<<< HEAD
         fig.suptitle(f"Fig. 9: measured FRFs and fitted models, {n_cfg} configurations, "
                      f"{axis}3")
-        paths.append((f"fig09_frf_{axis}.png", png_bytes(fig)))
-=======
-        fig.suptitle(f"Fig. 9: measured FRFs (grey) and fits (blue), {len(ax_res['models'])} configurations, {axis}3")
         paths.append((f"fig09_frf_{axis}.png", fig))
->>>>>>> api
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
         ax.set_ylim(0, 1.05)

@@ -129,16 +129,13 @@ class SynthAxis:
         The achieved H-infinity norm of the weighted closed loop.
     verification : dict
         The verification record (a pass: :func:`check_verification`).
-<<<<<<< HEAD
     C_d : control.StateSpace or None
         The discrete compensator ``C`` before the filter (``K_impl = -C F``).
     weights : dict
         The continuous weights of the synthesis (``W_p``, ``W_u``, ``W_t``, as
         ``control.TransferFunction``) that the file holds.
-=======
     mode_freq_hz : float or None
         The first mode of the nominal model [Hz], where ``|S|`` is judged.
->>>>>>> api
     """
 
     K_impl: object
@@ -146,17 +143,14 @@ class SynthAxis:
     W_m: object
     gamma: float
     verification: dict = field(repr=False)
-<<<<<<< HEAD
     C_d: object = field(default=None, repr=False)
     weights: dict = field(default_factory=dict, repr=False)
-=======
     mode_freq_hz: float | None = None
 
     @property
     def K(self):
         """:attr:`K_impl`, the name python-control's ``hinfsyn`` gives a controller."""
         return self.K_impl
->>>>>>> api
 
 
 @dataclass(frozen=True)
@@ -217,14 +211,11 @@ def _design(art: Artifact) -> SynthDesign:
             W_m=tf_from_arrays(art.get(f"{plant}/uncertainty/num"),
                                art.get(f"{plant}/uncertainty/den")),
             gamma=float(grp["gamma"]), verification=record,
-<<<<<<< HEAD
             C_d=_controller(grp, "discrete", fs) if "discrete" in grp else None,
             weights={name: tf_from_arrays(art.get(f"{plant}/{name}/num"),
                                           art.get(f"{plant}/{name}/den"))
-                     for name in SYNTH_WEIGHTS if name in art.get(plant)})
-=======
+                     for name in SYNTH_WEIGHTS if name in art.get(plant)},
             mode_freq_hz=grp.get("@attrs", {}).get("mode_freq_hz"))
->>>>>>> api
     F_ba = (np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float))
     return SynthDesign(path=art.path, fs_hz=fs, axes=axes, F_ba=F_ba, controllers=controllers)
 
