@@ -16,6 +16,8 @@ import control as ct
 import scipy.signal as sps
 
 from ..errors import ConfigError
+from ..analysis.closed_loop_modes import (CL_BAND_HZ, CL_DOMINANCE_MIN, closed_loop_modes,
+                                          dominant_modes, min_dominant_zeta)
 from ..analysis.freqresp import freqresp_points
 from ..analysis.grid import frequency_grid_hz
 from ..analysis.loop import closed_loop_poles
@@ -414,7 +416,9 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
         chk = loop_checks(K_impl, Pd, fi, f)
         mi = chk["margins"]
         perturbed.append(dict(desc, stable=chk["stable"], mode_freq_hz=fi, pm_deg=mi.pm_deg,
-                              gm_db=mi.gm_db, s_mode_db=mi.s_at_db, s_max_db=mi.s_max_db))
+                              gm_db=mi.gm_db, s_mode_db=mi.s_at_db, s_max_db=mi.s_max_db,
+                              zeta_cl_min=min_dominant_zeta(closed_loop_modes(Pd, K_impl))))
+    rec["closed_loop_modes"] = cl = _closed_loop_record(P_d, K_impl, perturbed)
 
     specs = {
         # |PM|: with several crossovers a negative PM is a margin against phase lead
@@ -427,6 +431,23 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
         "perturbed_stable": {"value": sum(p["stable"] for p in perturbed),
                              "limit": len(perturbed),
                              "ok": all(p["stable"] for p in perturbed)},
+        "closed_loop_zeta": {"value": cl["min_zeta"], "limit": opts.cl_zeta_min,
+                             "ok": bool(cl["min_zeta"] >= opts.cl_zeta_min)},
     }
     return dict(rec, gamma=gamma, margins=m, robust_stability=rs, perturbed=perturbed,
                 specs=specs)
+
+
+def _closed_loop_record(P_d, K_impl, perturbed) -> dict:
+    """The dominant closed-loop modes (force -> tip) of the nominal loop and the smallest
+    damping ratio over the nominal and the set's models
+    (:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`)."""
+    nominal = dominant_modes(closed_loop_modes(P_d, K_impl))
+    nom_zeta = min_dominant_zeta(nominal)
+    set_zeta = [p["zeta_cl_min"] for p in perturbed if "set_index" in p]
+    zetas = np.array([nom_zeta, *set_zeta], float)
+    # a loop without a dominant mode in the band has nothing to ring: NaN does not count
+    min_zeta = float(np.nanmin(zetas)) if np.any(np.isfinite(zetas)) else float("inf")
+    return {"band_hz": list(CL_BAND_HZ), "dominance_min": CL_DOMINANCE_MIN,
+            "nominal": [m.as_dict() for m in nominal], "nominal_min_zeta": nom_zeta,
+            "set_min_zeta": set_zeta, "min_zeta": min_zeta}
