@@ -246,3 +246,23 @@ def test_weight_center_is_the_middle_of_the_set_first_modes():
     assert abs(weight_center_hz(SynthOptions(wp_center="set"), 28.3, G_set) - 28.0) < 1e-9
     with pytest.raises(ValueError, match="wp_center"):
         SynthOptions.from_table({"wp_center": "mean"})
+
+
+def test_closed_loop_modes_recorded_and_damped(design):
+    # every recorded dominant mode is a pole of the sampled loop computed from scratch, and
+    # the spec judges the smallest damping ratio among them
+    Pd = ct.c2d(tip_plant(), 1.0 / FS, "zoh")
+    z = ct.feedback(Pd, design.K_impl, sign=+1).poles()
+    rec = design.verification["closed_loop_modes"]
+    assert rec["nominal"], rec
+    for md in rec["nominal"]:
+        zm = np.exp(complex(*md["pole"]) / FS)
+        assert np.min(np.abs(z - zm)) < 1e-8
+        s = np.log(zm) * FS
+        assert md["zeta"] == pytest.approx(-s.real / abs(s), rel=1e-9)
+        assert 15.0 <= md["freq_hz"] <= 60.0
+    zeta = min(md["zeta"] for md in rec["nominal"])
+    spec = design.specs["closed_loop_zeta"]
+    assert spec["value"] == pytest.approx(zeta) and spec["limit"] == SynthOptions().cl_zeta_min
+    _, zeta_ol = mode_of(tip_plant(), 28.0)
+    assert spec["ok"] and zeta > 3.0 * zeta_ol
