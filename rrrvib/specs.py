@@ -27,3 +27,6 @@ class Specs(Options):
     s_at_mode_max_db: float = option(-14.0, lo=-200.0, hi=200.0)
     #: max |S| <= this [dB]
     s_max_db: float = option(7.0, lo=-200.0, hi=200.0)
+    #: damping ratio of the dominant 15-60 Hz closed-loop modes (force -> tip) >= this
+    #: (:mod:`rrrvib.analysis.closed_loop_modes`; synth's verification)
+    cl_zeta_min: float = option(0.08, lo=0.0, hi=1.0)

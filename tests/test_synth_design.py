@@ -11,6 +11,7 @@ from rrrvib.synth.genplant import mixed_sensitivity_plant
 from rrrvib.synth.reduce import balanced_truncation, hankel_singular_values
 from plants import bandpass_ba, perturbed_plants, representative_uncertainty_weight, tip_plant
 from rrrvib.synth.verify import closed_loop
+from rrrvib.specs import Specs
 from rrrvib.errors import ConfigError
 
 FS = 1000.0
@@ -263,6 +264,6 @@ def test_closed_loop_modes_recorded_and_damped(design):
         assert 15.0 <= md["freq_hz"] <= 60.0
     zeta = min(md["zeta"] for md in rec["nominal"])
     spec = design.specs["closed_loop_zeta"]
-    assert spec["value"] == pytest.approx(zeta) and spec["limit"] == SynthOptions().cl_zeta_min
+    assert spec["value"] == pytest.approx(zeta) and spec["limit"] == Specs().cl_zeta_min
     _, zeta_ol = mode_of(tip_plant(), 28.0)
     assert spec["ok"] and zeta > 3.0 * zeta_ol

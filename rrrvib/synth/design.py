@@ -431,8 +431,8 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
         "perturbed_stable": {"value": sum(p["stable"] for p in perturbed),
                              "limit": len(perturbed),
                              "ok": all(p["stable"] for p in perturbed)},
-        "closed_loop_zeta": {"value": cl["min_zeta"], "limit": opts.cl_zeta_min,
-                             "ok": bool(cl["min_zeta"] >= opts.cl_zeta_min)},
+        "closed_loop_zeta": {"value": cl["min_zeta"], "limit": specs.cl_zeta_min,
+                             "ok": bool(cl["min_zeta"] >= specs.cl_zeta_min)},
     }
     return dict(rec, gamma=gamma, margins=m, robust_stability=rs, perturbed=perturbed,
                 specs=specs)

@@ -83,9 +83,6 @@ class SynthOptions(Options):
                                        any_length=True)
     perturb_gain_scale: tuple = option((0.8, 1.2), lo=0.0, lo_open=True, hi=100.0,
                                        any_length=True)
-    #: acceptance: damping ratio of the dominant 15-60 Hz closed-loop modes (force -> tip),
-    #: nominal model and every fit, >= this (rrrvib.analysis.closed_loop_modes)
-    cl_zeta_min: float = option(0.08, lo=0.0, hi=1.0)
 
     def check(self) -> None:
         if not self.wp_s_peak_db < self.wp_s_max_db:
