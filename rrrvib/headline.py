@@ -105,7 +105,7 @@ def _synth(art: Artifact) -> list[str]:
 
 
 def _validate(art: Artifact, table: bool) -> list[str]:
-    from .validate.verdict import verdict_line, verdict_sentences
+    from .validate.verdict import verdict_sentences
 
     summary = json.loads(art.get("summary_json"))
     if table:
@@ -113,7 +113,7 @@ def _validate(art: Artifact, table: bool) -> list[str]:
 
         return format_table(summary).splitlines() + ["checks:"] + [
             f"  {s}" for s in verdict_sentences(summary)]
-    return [verdict_line(summary)]
+    return []  # the stage has printed the table, which ends with the verdict line
 
 
 def headline_lines(art: Artifact, *, table: bool = True) -> list[str]:
@@ -125,8 +125,8 @@ def headline_lines(art: Artifact, *, table: bool = True) -> list[str]:
         A stage file as read by :func:`rrrvib.io.artifact.read_artifact` (large datasets may
         be left on disk: only small ones are used).
     table : bool
-        validate: the whole table and one sentence per check (``False``: the verdict line
-        only, for the end of the stage, which has printed the table already).
+        validate: the whole table and one sentence per check (``False``: nothing, for the end
+        of the stage, which has printed the table and its verdict line already).
 
     Returns
     -------
