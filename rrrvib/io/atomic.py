@@ -131,12 +131,15 @@ def check_output(path: str | Path, force: bool, inputs=()) -> Path:
 
 def _temporary(path: Path, suffix: str) -> tuple[int, str]:
     parent = path.parent if str(path.parent) else Path(".")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=parent)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot create files in {parent}: "
-                          f"{exc.strerror or exc}") from None
-    temporaries.add(tmp)
+    # created and listed under commit_lock: once an interrupt holds it (and has removed the
+    # listed temporaries) no new one can appear before the process ends
+    with commit_lock:
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=parent)
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot create files in {parent}: "
+                              f"{exc.strerror or exc}") from None
+        temporaries.add(tmp)
     return fd, tmp
 
 

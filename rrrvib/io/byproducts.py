@@ -15,7 +15,7 @@ import warnings
 from pathlib import Path
 
 from ..errors import OutputError, RrrvibError
-from .atomic import atomic_path, check_output
+from .atomic import atomic_path, check_output, commit_lock
 
 __all__ = ["prepare_dir", "remove_created_dirs", "check_by_products", "by_product",
            "write_text", "write_json", "save_figure"]
@@ -29,14 +29,15 @@ created_dirs: list[Path] = []
 def prepare_dir(path, what: str = "output") -> Path:
     """Create the directory ``path`` (parents must exist); a clear error if it cannot be one."""
     path = Path(path)
-    existed = path.is_dir()
-    try:
-        path.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot create the {what} directory: "
-                          f"{exc.strerror or exc}") from None
-    if not existed:
-        created_dirs.append(path)
+    with commit_lock:  # as atomic's temporaries: none created after an interrupt's clean-up
+        existed = path.is_dir()
+        try:
+            path.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot create the {what} directory: "
+                              f"{exc.strerror or exc}") from None
+        if not existed:
+            created_dirs.append(path)
     return path
 
 
