@@ -14,11 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["figure", "log_grid", "envelope_indices", "decimated", "joined", "phase_deg",
+__all__ = ["figure", "log_grid", "envelope_indices", "decimated", "joined", "mag_db", "phase_deg",
            "png_bytes", "save_png", "write_pngs"]
 
 #: Bins of a decimated curve: about one per pixel column of a 7-inch, 110 dpi axis.
 N_BINS = 600
+
+
+def mag_db(x) -> np.ndarray:
+    """``20 log10 |x|`` [dB], floored at -6000 dB where ``x`` is 0 (a plottable number)."""
+    return 20.0 * np.log10(np.maximum(np.abs(x), 1e-300))
 
 
 def figure(figsize, nrows: int = 1, ncols: int = 1, *, sharex: bool = False,

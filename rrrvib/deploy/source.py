@@ -29,6 +29,5 @@ def identification(art: Artifact) -> Artifact:
 
 def stored_compensator(art: Artifact, axis: str) -> ct.StateSpace:
     """The discrete compensator ``C`` of ``axis`` (filtered acceleration [m/s^2] -> force [N],
-    ``u = -C F y``) as the synth stage stored it."""
-    grp = art.get(f"controller/{axis}/discrete")
-    return ct.ss(grp["A"], grp["B"], grp["C"], grp["D"], 1.0 / float(art.get("fs_hz")))
+    ``u = -C F y``) as the synth stage stored it, on its stored sampling period."""
+    return design(art).controllers[axis].C_d

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis import (closed_loop_poles, discretize_plant, freqresp_points, frequency_grid_hz,
                         loop_points, mode_of)
-from ..plotting import decimated, figure, joined, log_grid, phase_deg
+from ..plotting import decimated, figure, joined, log_grid, mag_db, phase_deg
 
 __all__ = ["DESIGN_FIGURES", "design_figures", "design_rows", "loop_set"]
 
@@ -49,10 +49,6 @@ NYQUIST_S_DB = 6.0
 NYQUIST_PM_DEG = 30.0
 
 _MARGINS = dict(left=0.9, right=0.2, bottom=0.5, top=0.35, wgap=1.0, hgap=0.15)
-
-
-def _db(x):
-    return 20.0 * np.log10(np.maximum(np.abs(x), 1e-300))
 
 
 @dataclass(frozen=True)
@@ -146,13 +142,13 @@ def _fig_uncertainty(design, ident, axis, f):
     G0 = freqresp_points(c.G_nom, f)
     rel = np.array([np.abs(freqresp_points(G, f) / G0 - 1.0) for G in models.fits])
     rel = rel[rel.max(axis=1) > 1e-9]  # the nominal configuration's own fit is G_nom
-    W_db = _db(freqresp_points(c.W_m, f))
+    W_db = mag_db(freqresp_points(c.W_m, f))
     fig, ax = _figure((8, 4.5))
-    ax.semilogx(*joined(f, _db(rel)), color="0.55", lw=0.6,
+    ax.semilogx(*joined(f, mag_db(rel)), color="0.55", lw=0.6,
                 label=f"|G_i/G_nom - 1|, {rel.shape[0]} fits")
     ax.semilogx(*decimated(f, W_db), "C3", lw=1.5, label="|W_m|")
     if "W_t" in c.weights:
-        ax.semilogx(*decimated(f, _db(freqresp_points(c.weights["W_t"], f))), "C1--", lw=1.0,
+        ax.semilogx(*decimated(f, mag_db(freqresp_points(c.weights["W_t"], f))), "C1--", lw=1.0,
                     label="|W_t| (synthesis)")
     ax.set_ylim(-60.0, max(10.0, float(np.max(W_db)) + 15.0))
     ax.set_xlim(f[0], f[-1])
@@ -181,16 +177,16 @@ def _fig_bound(loops, weight, kind, ylab, gamma=None):
         extra = None
         if kind == "KS":
             extra = np.interp(fm, f, loops.C.real) + 1j * np.interp(fm, f, loops.C.imag)
-        ax.semilogx(*joined(fm, _db(fun(loops.L_meas, extra))), color="0.6", lw=0.6,
+        ax.semilogx(*joined(fm, mag_db(fun(loops.L_meas, extra))), color="0.6", lw=0.6,
                     label="measured FRFs")
-    ax.semilogx(*decimated(f, _db(fun(loops.L_nom, loops.C))), "C0", lw=1.3,
+    ax.semilogx(*decimated(f, mag_db(fun(loops.L_nom, loops.C))), "C0", lw=1.3,
                 label="nominal model")
     if weight is not None:
         name = {"S": "p", "T": "t", "KS": "u"}[kind]
-        bound_db = -_db(freqresp_points(weight, f))
+        bound_db = -mag_db(freqresp_points(weight, f))
         ax.semilogx(*decimated(f, bound_db), "k--", lw=1.0, label=f"1/|W_{name}|")
         if gamma is not None and np.isfinite(gamma) and gamma > 0:
-            ax.semilogx(*decimated(f, bound_db + _db(gamma)), "k:", lw=0.9,
+            ax.semilogx(*decimated(f, bound_db + mag_db(gamma)), "k:", lw=0.9,
                         label=f"γ/|W_{name}|, γ = {gamma:.2f}")
     lo, hi = ax.get_ylim()
     ax.set_ylim(max(lo, hi - 90.0), hi)
@@ -209,7 +205,7 @@ def _fig_controller(loops):
     if loops.C is not None:
         curves.insert(0, (loops.C, "C", "C0"))
     for H, name, color in curves:
-        axs[0].semilogx(*decimated(f, _db(H)), color=color, lw=1.2, label=name)
+        axs[0].semilogx(*decimated(f, mag_db(H)), color=color, lw=1.2, label=name)
         axs[1].semilogx(*decimated(f, phase_deg(H, f, 10.0)), color=color, lw=1.2)
     axs[0].set_ylabel("magnitude [dB re N/(m/s²)]")
     axs[1].set_ylabel("phase [deg]")

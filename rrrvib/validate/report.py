@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.byproducts import write_text
-from ..plotting import decimated, figure, joined, log_grid, phase_deg, save_png
+from ..plotting import decimated, figure, joined, log_grid, mag_db, phase_deg, save_png
 from .verdict import limits, verdict_line
 
 #: the Bode plots' phases share the branch at this frequency [Hz] (:func:`phase_deg`)
@@ -43,10 +43,6 @@ FIGURES = {
                               "letter)",
     "fig16_letters_errors": "Fig. 16: Cartesian errors along x0 and z0",
 }
-
-
-def _db(x):
-    return 20.0 * np.log10(np.maximum(np.abs(x), 1e-300))
 
 
 def _db_pow(x):
@@ -159,7 +155,7 @@ def _fig_freq(A, summary):
     if filt:
         fa = filt.get(axis) or next(iter(filt.values()))
         fig, axs = _figure((7, 5), 2, sharex=True)
-        axs[0].semilogx(*decimated(fa["freq_hz"], _db(fa["F"])))
+        axs[0].semilogx(*decimated(fa["freq_hz"], mag_db(fa["F"])))
         axs[0].set_ylabel("|F| [dB]")
         axs[1].semilogx(*decimated(fa["freq_hz"], phase_deg(fa["F"])))
         axs[1].set_ylabel("phase [deg]")
@@ -174,12 +170,12 @@ def _fig_freq(A, summary):
     fig, axs = _figure((7, 6), 2, sharex=True)
     if meas is not None:
         fm, P = meas["freq_hz"][1:], meas["P"][:, 1:]
-        axs[0].semilogx(*joined(fm, _db(P)), color="0.6", lw=0.6,
+        axs[0].semilogx(*joined(fm, mag_db(P)), color="0.6", lw=0.6,
                         label=f"measured, {P.shape[0]} configurations")
         axs[1].semilogx(*joined(fm, phase_deg(P, fm, PHASE_REF_HZ)), color="0.6", lw=0.6)
     if nom is not None:
         fn, G = nom["freq_hz"][1:], nom["G_nom"][1:]
-        axs[0].semilogx(*decimated(fn, _db(G)), "C3", label="nominal model")
+        axs[0].semilogx(*decimated(fn, mag_db(G)), "C3", label="nominal model")
         axs[1].semilogx(*decimated(fn, phase_deg(G, fn, PHASE_REF_HZ)), "C3")
     if meas is not None or nom is not None:
         axs[0].legend(fontsize=7)
@@ -201,7 +197,7 @@ def _fig_freq(A, summary):
         def curve(fq, L, **kw):
             L = np.atleast_2d(L)[:, 1:]
             draw = joined if L.shape[0] > 1 else (lambda x, v: decimated(x, v[0]))
-            y = _db(L) if key == "L" else -_db(1.0 + L)
+            y = mag_db(L) if key == "L" else -mag_db(1.0 + L)
             axs[0].semilogx(*draw(fq[1:], y), **kw)
             if key == "L":
                 axs[1].semilogx(*draw(fq[1:], phase_deg(L, fq[1:], PHASE_REF_HZ)), **kw)
