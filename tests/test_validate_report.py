@@ -118,7 +118,16 @@ def test_time_domain_table_matches_the_summary(report):
     summary = report[1]["summary"]
     rows = {r[0]: r for r in time_domain_rows(summary)}
     assert set(rows) == {"frequency_cases", "psd_peak_reduction", "psd_peak_reduction_kd3",
-                         "letters_error_ratio", "torque_limits"}
+                         "letters_error_ratio", "letters_error_ratio_band",
+                         "letters_before_after", "ringdown_ratio", "kd3_peak_gain",
+                         "closed_loop_zeta", "torque_limits"}
+    for key, value in (("letters_error_ratio", "letters_same_window_ratio_10_100"),
+                       ("letters_error_ratio_band", "letters_same_window_ratio_band"),
+                       ("letters_before_after", "letters_before_after_ratio"),
+                       ("ringdown_ratio", "ringdown_ratio")):
+        v = summary[value]
+        assert rows[key][3].startswith("-" if v is None else f"{v:.2f}"), (key, rows[key])
+    assert rows["letters_before_after"][4] is None          # reported, not judged
     red = rows["psd_peak_reduction"]
     assert red[3].startswith(f"{summary['psd_peak_reduction_db']:.1f} dB")
     assert red[4] is summary["checks"]["psd_peak_reduction"] and red[5] is True

@@ -72,12 +72,18 @@ def test_summary_is_json_and_complete(destabilising):
     assert json.loads(text)["passed"] is False
     for key in ("psd_peak_reduction_db", "psd_peak_reduction_db_kd3",
                 "letters_rms_error_before_m", "letters_rms_error_after_m",
-                "torque_limit_violations"):
+                "torque_limit_violations", "letters_same_window_ratio_band",
+                "letters_same_window_ratio_10_100", "letters_before_after_ratio",
+                "ringdown_s_off", "ringdown_s_on", "closed_loop_min_zeta"):
         assert key in s
+    assert len(s["kd3_peak_gain_db"]) == 2          # one per measured configuration
     for c in s["cases"]:
         for key in ("name", "stable", "pm_deg", "gm_db", "s_at_mode_db", "s_max_db",
-                    "s_max_hz", "passed"):
+                    "s_max_hz", "passed", "zeta_cl_min"):
             assert key in c
+    assert s["letters_before_after_ratio"] == s["letters_rms_error_ratio"]
+    assert s["closed_loop_min_zeta"] == min(c["zeta_cl_min"] for c in s["cases"]
+                                            if c["zeta_cl_min"] is not None)
     assert [c["kind"] for c in s["cases"]] == ["nominal", "measured", "measured", "kd3"]
     a = destabilising[0]["arrays"]
     assert a["task"]["on"]["accel_3_m_s2"].shape == a["task"]["off"]["accel_3_m_s2"].shape
@@ -124,9 +130,10 @@ def test_requirements_decide_the_verdict_and_unknown_ones_are_refused():
     summary = {"passed": True, "requirements": ["frequency_cases"], "failed_requirements": [],
                "missed_targets": ["letters_error_ratio"],
                "checks": {"frequency_cases": True, "letters_error_ratio": False},
-               "letters_rms_error_ratio": 0.867, "options": {"letters_error_ratio_min": 2.0}}
-    assert verdict_line(summary) == ("PASSED: letters error ratio before/after 0.87 < 2 "
-                                     "(target, not required)")
+               "letters_same_window_ratio_10_100": 1.146,
+               "options": {"letters_error_ratio_min": 2.0, "letters_error_band_hz": [10.0, 100.0]}}
+    assert verdict_line(summary) == ("PASSED: letters error never on / switched on, same window, "
+                                     "10-100 Hz 1.15 < 2 (target, not required)")
     summary = {"passed": False, "requirements": ["frequency_cases"],
                "failed_requirements": ["frequency_cases"], "missed_targets": [],
                "checks": {"frequency_cases": False},

@@ -16,7 +16,7 @@ from scipy.optimize import brentq, minimize_scalar
 from .freqresp import freqresp_evaluator
 from .grid import frequency_grid_hz
 
-__all__ = ["LoopMargins", "loop_margins", "sensitivity_at_db"]
+__all__ = ["LoopMargins", "loop_margins", "sensitivity_at_db", "attenuation_band_hz"]
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,49 @@ def sensitivity_at_db(freq_hz, L_points, f0_hz: float, reliable=None) -> float:
     t = _fraction(f, k - 1, f0_hz)
     ls = (1.0 - t) * h[k - 1] + t * h[k]
     return float(-20.0 * np.log10(abs(1.0 + ls)))
+
+
+def attenuation_band_hz(freq_hz, L_points, f0_hz: float, level_db: float = -6.0):
+    """The band around ``f0_hz`` where the loop attenuates: ``20 log10 |S| <= level_db``.
+
+    Parameters
+    ----------
+    freq_hz : array_like (n,)
+        Increasing frequencies of the points [Hz].
+    L_points : array_like (n,) of complex
+        The loop ``L`` on them (``S = 1 / (1 + L)``).
+    f0_hz : float
+        A frequency inside the band (the mode).
+    level_db : float
+        The band's edge ``20 log10 |S|`` [dB].
+
+    Returns
+    -------
+    (low_hz, high_hz) or None
+        The contiguous run of points around the point nearest ``f0_hz`` with
+        ``|S| <= level_db``, its edges interpolated linearly (in dB over ``f``) between the
+        last point inside and the first outside; ``None`` when ``|S|`` exceeds ``level_db`` at
+        the point nearest ``f0_hz``.
+    """
+    f = np.asarray(freq_hz, float)
+    s_db = -20.0 * np.log10(np.abs(1.0 + np.asarray(L_points, complex).reshape(-1)))
+    k = int(np.argmin(np.abs(f - f0_hz)))
+    inside = s_db <= level_db
+    if not inside[k]:
+        return None
+    lo, hi = k, k
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    while hi < f.size - 1 and inside[hi + 1]:
+        hi += 1
+
+    def edge(i_in, i_out):
+        if i_out < 0 or i_out >= f.size:
+            return float(f[i_in])
+        t = (level_db - s_db[i_in]) / (s_db[i_out] - s_db[i_in])
+        return float(f[i_in] + t * (f[i_out] - f[i_in]))
+
+    return edge(lo, lo - 1), edge(hi, hi + 1)
 
 
 def loop_margins(L, freq_hz=None, *, s_at_hz: float | None = None, f_min_hz: float = 0.1,

@@ -157,7 +157,8 @@ class IdentResult:
     def frf_arrays(self) -> dict:
         """The measured FRFs as the dict :func:`rrrvib.validate.core.run_validation` takes."""
         return {"freq_hz": self.freq_hz, "H": self.H, "coherence": self.coherence,
-                "axes": list(self.axes), "q_config_rad": self.q_config_rad}
+                "axes": list(self.axes), "q_config_rad": self.q_config_rad,
+                "fits": {axis: m.fits for axis, m in self.models.items()}}
 
 
 def _models(art: Artifact, axis: str) -> IdentAxis:

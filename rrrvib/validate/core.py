@@ -15,6 +15,7 @@ import numpy as np
 from ..axes import AXIS_INDEX
 from ..errors import ConfigError
 from ..io.jsonsafe import json_safe
+from .closed_loop import annotate_zeta_cl_min, closed_loop_min_zeta
 from .frequency_cases import axis_cases, filter_curves, remeasured_case
 from .options import ValidationSetup
 from .time_domain import excite_raised_kd3, frf_from_excitation, run_experiments
@@ -50,7 +51,9 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
         ``F_ba`` (accelerometer filter ``(b, a)``), ``W_m`` (uncertainty weight, optional).
     frf : dict
         ``freq_hz`` (nf,), ``H`` (n_cfg, n_force_axes, 3, nf) complex ``3p''_j / 3f_i``,
-        ``coherence`` (same shape), ``axes`` (force axes), ``q_config_rad`` (n_cfg, 3).
+        ``coherence`` (same shape), ``axes`` (force axes), ``q_config_rad`` (n_cfg, 3);
+        optionally ``fits`` (axis -> the model fitted to each configuration, whose closed
+        loop gives the case's ``zeta_cl_min``).
     setup : ValidationSetup
         The parsed ``[validate]``, ``[specs]``, twin and ``[excite]`` tables, the synthesis
         delay and the seed.
@@ -58,8 +61,8 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
     time_domain : bool
         ``False``: only the loops on the nominal model and the measured FRFs (no simulation:
         no raised-``k_d,3`` re-measurement, no task, no letters); ``summary`` then holds
-        ``passed``, ``checks`` (``frequency_cases``), ``cases``, ``mode_hz``, ``options``,
-        ``specs``.
+        ``passed``, ``checks`` (``frequency_cases``), ``cases``, ``mode_hz``,
+        ``closed_loop_min_zeta``, ``options``, ``specs``.
 
     Returns
     -------
@@ -67,7 +70,8 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
         ``summary`` (JSON-serialisable): ``passed``, ``checks`` (the targets and whether each
         is met), ``cases`` (one row per axis and plant: ``name``, ``kind``, ``stable``,
         ``pm_deg``, ``gm_db``, ``mm``, ``s_at_mode_db``, ``s_max_db``, ``s_max_hz``,
-        ``mode_hz``, ``checks``, ``passed``, ...), ``psd_peak_reduction_db``,
+        ``mode_hz``, ``zeta_cl_min``, ``checks``, ``passed``, ...), ``closed_loop_min_zeta``,
+        ``psd_peak_reduction_db``,
         ``psd_peak_reduction_db_kd3``, ``letters_rms_error_before_m``,
         ``letters_rms_error_after_m``, ``torque_limit_violations``, ``options``, ``specs``,
         ``wall_time_s``; ``arrays``: nested dict of numpy arrays (loop curves, FRFs, time
@@ -101,6 +105,8 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
         d = design[axis]
         rows, arr, mode_by_axis[axis], nom_idx = axis_cases(axis, d, frf, fs, opts, specs,
                                                              setup.delay_samples)
+        annotate_zeta_cl_min(rows, d["K_impl"], d.get("G_nom"), frf.get("fits", {}).get(axis),
+                             setup.delay_samples)
         cases += rows
         arrays["freq"][axis] = arr
         tick(2)
@@ -112,21 +118,24 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
         r, arr["kd3"] = remeasured_case(f"{axis}: k_d3 x{opts.kd3_factor:g}", d["K_impl"],
                                         f_k, P_k, coh_k, opts, specs, mode_by_axis[axis])
         r["q_config_rad"] = np.asarray(q_nom).tolist()
+        r["zeta_cl_min"] = None             # a measured FRF: no model to take poles from
         cases.append(r)
         if d.get("F_ba") is not None:
             arrays["filter"][axis] = filter_curves(d["F_ba"], fs)
         tick()
     frequency_passed = all(c["passed"] for c in cases)
     summary = {"cases": cases, "mode_hz": mode_by_axis, "options": opts.as_dict(),
-               "specs": specs.as_dict()}
+               "specs": specs.as_dict(), "closed_loop_min_zeta": closed_loop_min_zeta(cases)}
     if not time_domain:
         requirements = ["frequency_cases"]
         checks = {"frequency_cases": frequency_passed}
     else:
         requirements = list(opts.requirements)
-        mode_t = mode_by_axis.get("y", next(iter(mode_by_axis.values())))
+        axis_t = "y" if "y" in mode_by_axis else next(iter(mode_by_axis))
+        mode_t = mode_by_axis[axis_t]
         td_checks, td_summary, td_arrays = run_experiments(
-            {a: design[a]["K_impl"] for a in axes}, setup, mode_t, tick)
+            {a: design[a]["K_impl"] for a in axes}, setup, mode_t, tick,
+            nominal_loop=arrays["freq"][axis_t].get("nominal"), q_config_rad=q_cfg)
         checks = {"frequency_cases": frequency_passed, **td_checks}
         summary.update(td_summary)
         arrays.update(td_arrays)

@@ -21,7 +21,8 @@ from .references import (joint_reference, letters_path, point_to_point,
                          reference_tip_accel_3)
 
 __all__ = ["compensator_abcd", "raised_kd3", "psd", "psd_peak_reduction",
-           "run_task", "run_letters", "rms"]
+           "run_task", "run_letters", "rms", "band_rms", "envelope", "ringdown_time_s",
+           "vibration_component"]
 
 
 def compensator_abcd(K_by_axis: dict) -> tuple:
@@ -186,8 +187,9 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
         (eq. 9), for ``off`` and ``on`` the recorded channels (``accel_3_m_s2``,
         ``qd_hat_rad_s``, ``qdd_hat_rad_s2``, ...), ``psd`` (``freq_hz``, ``accel_y3_off`` /
         ``_on``, ``accel_z3_off`` / ``_on``, ``qd3_off`` / ``_on``, ``qdd3_off`` / ``_on``),
-        ``reduction`` (:func:`psd_peak_reduction` of ``y3``), ``torque_limit_violations``
-        (per run).
+        ``reduction`` (:func:`psd_peak_reduction` of ``y3``), ``ringdown`` (``off`` / ``on``:
+        :func:`ringdown_time_s` of ``y3`` in ``mode_hz +- psd_halfband_hz`` from the end of
+        the motion, ``band_hz``), ``torque_limit_violations`` (per run).
     """
     from ..sim.simulate import simulate_batch
 
@@ -220,16 +222,26 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
     out["psd"] = ps
     out["reduction"] = psd_peak_reduction(f, ps["accel_y3_off"], ps["accel_y3_on"], mode_hz,
                                           opts.psd_halfband_hz)
+    k_end = int(round((opts.task_hold_s + opts.task_move_s) * fs))
+    ring_band = (mode_hz - opts.psd_halfband_hz, mode_hz + opts.psd_halfband_hz)
+    out["ringdown"] = {name: ringdown_time_s(out[name]["accel_3_m_s2"][:, 1], fs, ring_band,
+                                             k_end, drop_db=opts.ringdown_drop_db)
+                       for name in ("off", "on")}
+    out["ringdown"]["band_hz"] = ring_band
     out["torque_limit_violations"] = np.asarray(sim["torque_limit_violations_per_run"])
     return out
 
 
-def run_letters(params, opts, compensator, *, seed: int, tag: int = 3) -> dict:
+def run_letters(params, opts, compensator, *, seed: int, tag: int = 3,
+                act_band_hz=None) -> dict:
     """The tip writes ``opts.letters_text``; the compensator is switched on during a letter.
 
     Two runs share the reference and the sensor noise: ``on`` switches the compensator on
     half-way through character ``opts.letters_enable_char``; ``off`` never does (the same
     windows without compensation, for comparison).
+
+    ``act_band_hz``: the band where the compensator acts (designed ``|S|`` at most
+    ``letters_act_s_db``), in which the "after" window of both runs is also compared.
 
     Returns
     -------
@@ -241,7 +253,10 @@ def run_letters(params, opts, compensator, *, seed: int, tag: int = 3) -> dict:
         ``err_enc_0_m`` (forward kinematics of the encoders minus reference); ``windows_s``
         (``before``: first stroke to switch-on, ``after``: switch-on + settle to the last
         stroke); ``rms`` (``before_m``, ``after_m``, ``after_off_m``, ``before_enc_m``,
-        ``after_enc_m``, per-axis ``x0`` / ``z0`` values); ``torque_limit_violations``.
+        ``after_enc_m``, per-axis ``x0`` / ``z0`` values); ``same_window`` (the "after"
+        window of ``off`` and ``on``: ``band_hz`` / ``off_band_m`` / ``on_band_m`` in
+        ``act_band_hz``, ``off_vib_m`` / ``on_vib_m`` in ``letters_error_band_hz``, by
+        :func:`band_rms`); ``torque_limit_violations``.
     """
     from ..robot.kinematics import forward_kinematics
     from ..sim.simulate import simulate_batch
@@ -307,8 +322,22 @@ def run_letters(params, opts, compensator, *, seed: int, tag: int = 3) -> dict:
             before_vib_m=rms(vib["on"][before][:, xz]),
             after_vib_m=rms(vib["on"][after][:, xz]),
             after_off_vib_m=rms(vib["off"][after][:, xz]))
+    out["same_window"] = _same_window(out, fs, after, opts, act_band_hz)
     out["torque_limit_violations"] = np.asarray(sim["torque_limit_violations_per_run"])
     return out
+
+
+def _same_window(out, fs, window, opts, act_band_hz) -> dict:
+    """RMS x0/z0 error of the runs never on / switched on over one window, in the compensator's
+    band and in ``letters_error_band_hz`` (NaN where a band is not given)."""
+    res = {"band_hz": np.full(2, np.nan) if act_band_hz is None else np.asarray(act_band_hz,
+                                                                               float)}
+    for key, band in (("band", act_band_hz), ("vib", opts.letters_error_band_hz)):
+        ok = band is not None and band[1] > band[0] > 0
+        for name in ("off", "on"):
+            res[f"{name}_{key}_m"] = (band_rms(out[name]["err_0_m"][:, [0, 2]], fs, band, window)
+                                      if ok else np.nan)
+    return res
 
 
 def vibration_component(err, fs_hz: float, band_hz) -> np.ndarray:
@@ -322,3 +351,83 @@ def vibration_component(err, fs_hz: float, band_hz) -> np.ndarray:
 
     sos = butter(4, band_hz, btype="bandpass", fs=fs_hz, output="sos")
     return sosfiltfilt(sos, np.asarray(err, float), axis=0)
+
+
+def band_rms(err, fs_hz: float, band_hz, window=None) -> float:
+    """RMS of the ``band_hz`` part of a history over a window (x0/z0 columns summed as vectors).
+
+    Parameters
+    ----------
+    err : array_like (n,) or (n, m)
+        History sampled at ``fs_hz``; a trailing dimension is a vector whose Euclidean norm is
+        taken (:func:`rms`).
+    fs_hz : float
+    band_hz : (float, float)
+        Band of :func:`vibration_component` [Hz].
+    window : array_like of bool (n,), optional
+        Samples the RMS is taken over (default: all). The band-pass runs on the whole history
+        first, so both runs of an experiment are filtered alike and the window's edges carry no
+        filter transient.
+
+    Returns
+    -------
+    float
+        For a sum of sinusoids well inside the band (and an integer number of periods in the
+        window) ``sqrt(sum A_i^2 / 2)`` over the components in the band (Parseval).
+    """
+    part = vibration_component(err, fs_hz, band_hz)
+    return rms(part if window is None else part[np.asarray(window, bool)])
+
+
+def envelope(x, fs_hz: float, band_hz) -> np.ndarray:
+    """Envelope of the ``band_hz`` part of ``x``: ``|hilbert(bandpass(x))|``
+    (:func:`vibration_component`, zero-phase)."""
+    from scipy.signal import hilbert
+
+    return np.abs(hilbert(vibration_component(np.asarray(x, float), fs_hz, band_hz)))
+
+
+def ringdown_time_s(x, fs_hz: float, band_hz, start_index: int, *, drop_db: float = 20.0):
+    """Time for the envelope of ``x``'s ``band_hz`` part to fall ``drop_db`` below its peak.
+
+    Parameters
+    ----------
+    x : array_like (n,)
+        A signal sampled at ``fs_hz`` (the tip's y3 acceleration after a motion).
+    fs_hz : float
+    band_hz : (float, float)
+        The band of the ringing (the first mode +- a half-band) [Hz].
+    start_index : int
+        The sample from which the ring-down is judged (the end of the motion).
+    drop_db : float
+        The fall of the envelope that defines the time [dB] (20 dB: to a tenth).
+
+    Returns
+    -------
+    dict
+        ``ringdown_s``: from the envelope's peak at or after ``start_index`` to the last sample
+        at which it is still above ``peak * 10^(-drop_db / 20)`` (beats between close modes
+        count until the last one has decayed); ``None`` when the envelope is above that level
+        at the end of the record (not decayed, or the noise floor is higher).
+        ``peak``, ``peak_s`` (time of the peak from ``start_index``), ``floor`` (median of
+        the envelope over the record's last 10 %), ``level`` (the threshold).
+
+    Notes
+    -----
+    For ``x = exp(-zeta omega t) sin(omega_d t)`` the envelope is ``exp(-zeta omega t)``
+    and the time is ``ln(10^(drop_db / 20)) / (zeta omega)`` (``ln 10 / (zeta omega)`` for
+    20 dB).
+    """
+    env = envelope(x, fs_hz, band_hz)[int(start_index):]
+    k0 = int(np.argmax(env))
+    peak = float(env[k0])
+    level = peak * 10.0 ** (-drop_db / 20.0)
+    floor = float(np.median(env[-max(1, env.size // 10):]))
+    above = np.flatnonzero(env[k0:] > level)
+    last = int(above[-1]) if above.size else 0
+    t = None
+    if k0 + last < env.size - 1 - max(1, env.size // 20):   # decayed before the record's end
+        e0, e1 = np.log(env[k0 + last]), np.log(env[k0 + last + 1])
+        t = float((last + (e0 - np.log(level)) / (e0 - e1)) / fs_hz)   # log-linear crossing
+    return {"ringdown_s": t, "peak": peak, "peak_s": float(k0 / fs_hz), "floor": floor,
+            "level": level}

@@ -19,7 +19,7 @@ __all__ = ["CHECKS", "ValidateOptions", "ValidationSetup"]
 
 #: every check of a validation; ``requirements`` is a subset
 CHECKS = ("frequency_cases", "psd_peak_reduction", "psd_peak_reduction_kd3",
-          "letters_error_ratio", "torque_limits")
+          "letters_error_ratio", "letters_error_ratio_band", "ringdown_ratio", "torque_limits")
 
 _PROFILES = ("cubic", "quintic", "cycloidal")
 _ANGLE = {"lo": -ANGLE_MAX_RAD, "hi": ANGLE_MAX_RAD}
@@ -67,6 +67,10 @@ class ValidateOptions(Options):
     psd_halfband_hz: float = option(4.0, lo=0.0, lo_open=True, hi=1e4)
     #: required reduction of the y3 PSD peak [dB]
     psd_reduction_min_db: float = option(20.0, lo=-200.0, hi=200.0)
+    #: fall of the y3 envelope (mode +- psd_halfband_hz) that defines the ring-down time [dB]
+    ringdown_drop_db: float = option(20.0, lo=0.0, lo_open=True, hi=200.0)
+    #: required ring-down time off / on after the motion
+    ringdown_ratio_min: float = option(3.0, lo=0.0, lo_open=True, hi=1e6)
     #: compensator input in the motion experiments: "deviation" (the accelerometer output
     #: minus the one expected for the reference motion, eq. 9) or "accel" (the output itself)
     compensator_input: str = option("deviation", choices=("deviation", "accel"))
@@ -92,10 +96,15 @@ class ValidateOptions(Options):
     letters_raised_kd3: bool = option(True)
     #: excluded from the "after" RMS error after switch-on [s]
     letters_settle_s: float = option(0.2, **_TIME_S)
-    #: required RMS(before) / RMS(after)
+    #: required RMS(never on) / RMS(switched on) over the same "after" window, in
+    #: letters_error_band_hz
     letters_error_ratio_min: float = option(2.0, lo=0.0, lo_open=True, hi=1e6)
     #: vibration band of the judged error [Hz]; [0, 0]: total
     letters_error_band_hz: tuple = option((10.0, 100.0), **_FREQ_HZ)
+    #: the compensator's band: where the nominal loop's |S| is at most this [dB]
+    letters_act_s_db: float = option(-6.0, lo=-200.0, hi=0.0)
+    #: required RMS(never on) / RMS(switched on) over the same window, in the compensator's band
+    letters_band_ratio_min: float = option(4.0, lo=0.0, lo_open=True, hi=1e6)
     #: checks that decide `passed` and the exit status; the others are reported as targets
     requirements: tuple = option(("frequency_cases", "psd_peak_reduction", "torque_limits"),
                                  choices=CHECKS, unique=True, any_length=True, min_length=0)

@@ -142,6 +142,11 @@ def _fig_task(A, summary):
         axs[1].set_ylabel("PSD y3 [dB]")
         if red is not None:
             axs[1].set_title(f"peak reduction {red:.1f} dB", fontsize=9)
+        sfx = "" if key == "task" else "_kd3"
+        r_off, r_on = (summary.get(f"ringdown_s_{k}{sfx}") for k in ("off", "on"))
+        axs[0].set_title(f"ring-down ({_fmt(summary.get('options', {}).get('ringdown_drop_db'), 'g')}"
+                         f" dB) after the motion: off {_fmt(r_off, '.3f')} s, on "
+                         f"{_fmt(r_on, '.3f')} s", fontsize=9)
         axs[1].legend(fontsize=7)
         figs[stem] = fig
     return figs
@@ -280,10 +285,20 @@ def _fig_letters(A, summary):
                     label="compensator switched on")
         _mark_enable(axs[k], t_on, label=False)
         axs[k].set_ylabel(f"e_{name} [mm]")
+    win = L.get("windows_s", {}).get("after")
+    if win is not None:
+        for ax in axs:
+            ax.axvspan(float(win[0]), float(win[1]), color="C2", alpha=0.08, lw=0,
+                       label="same window, both runs")
     axs[0].legend(fontsize=7)
     b, a = summary.get("letters_rms_error_before_m"), summary.get("letters_rms_error_after_m")
     if b is not None and a is not None:
-        axs[0].set_title(f"RMS error before {1e3 * b:.3f} mm, after {1e3 * a:.3f} mm",
+        lo, hi = summary.get("options", {}).get("letters_error_band_hz", (None, None))
+        axs[0].set_title(f"RMS error before {1e3 * b:.3f} mm, after {1e3 * a:.3f} mm; same "
+                         f"window never on / on: {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz "
+                         f"{_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')}x, "
+                         f"compensator's band "
+                         f"{_fmt(summary.get('letters_same_window_ratio_band'), '.2f')}x",
                          fontsize=9)
     axs[1].set_xlabel("t [s]")
     figs["fig16_letters_errors"] = fig
@@ -303,12 +318,13 @@ def _fmt(v, spec=".1f"):
 _COLUMNS = (("name", "case", "s"), ("stable", "stable", None), ("pm_deg", "PM [deg]", ".1f"),
             ("gm_db", "GM [dB]", ".1f"), ("mode_hz", "mode [Hz]", ".1f"),
             ("s_at_mode_db", "|S| mode [dB]", ".1f"), ("s_max_db", "max|S| [dB]", ".1f"),
-            ("s_max_hz", "at [Hz]", ".1f"), ("passed", "pass", None))
+            ("s_max_hz", "at [Hz]", ".1f"), ("zeta_cl_min", "zeta cl", ".3f"),
+            ("passed", "pass", None))
 
 
 #: column -> (the option holding its limit, the comparison a pass satisfies)
 _LIMITS = {"pm_deg": ("pm_min_deg", ">="), "s_at_mode_db": ("s_at_mode_max_db", "<="),
-           "s_max_db": ("s_max_db", "<=")}
+           "s_max_db": ("s_max_db", "<="), "zeta_cl_min": ("cl_zeta_min", ">=")}
 
 
 def _headers(summary: dict) -> list[str]:
@@ -364,8 +380,21 @@ def format_table(summary: dict) -> str:
         line += (f"; {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz part: before {_fmt(1e6 * vb, '.1f')} um, "
                  f"after {_fmt(1e6 * va, '.1f')} um"
                  + ("" if vo is None else f" (uncompensated, same window: {_fmt(1e6 * vo, '.1f')} um)"))
-    out.append(line + f"; ratio {_fmt(summary.get('letters_rms_error_ratio'), '.2f')}, target >= "
-               f"{_fmt(o.get('letters_error_ratio_min'), '.1f')}")
+    out.append(line + f"; ratio before/after {_fmt(summary.get('letters_before_after_ratio'), '.2f')}")
+    lo, hi = o.get("letters_error_band_hz", (None, None))
+    band = summary.get("letters_act_band_hz") or (None, None)
+    out.append(f"letters, same window never on / switched on: {_fmt(lo, '.0f')}-"
+               f"{_fmt(hi, '.0f')} Hz {_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')}"
+               f" (target >= {_fmt(o.get('letters_error_ratio_min'), 'g')}), compensator's band "
+               f"{_fmt(band[0])}-{_fmt(band[1])} Hz "
+               f"{_fmt(summary.get('letters_same_window_ratio_band'), '.2f')} (target >= "
+               f"{_fmt(o.get('letters_band_ratio_min'), 'g')})")
+    out.append(f"ring-down after the task ({_fmt(o.get('ringdown_drop_db'), 'g')} dB): off "
+               f"{_fmt(summary.get('ringdown_s_off'), '.3f')} s, on "
+               f"{_fmt(summary.get('ringdown_s_on'), '.3f')} s, ratio "
+               f"{_fmt(summary.get('ringdown_ratio'), '.2f')} (target >= "
+               f"{_fmt(o.get('ringdown_ratio_min'), 'g')}); closed-loop zeta min "
+               f"{_fmt(summary.get('closed_loop_min_zeta'), '.3f')}")
     out.append(f"torque-limit violations: {summary.get('torque_limit_violations')}")
     out.append(verdict_line(summary))
     return "\n".join(out)
@@ -447,16 +476,50 @@ def time_domain_rows(summary: dict) -> list[tuple[str, str, str, str, bool | Non
                      f"{_fmt(summary.get('psd_peak_reduction_db' + sfx))} dB at "
                      f"{_fmt(summary.get('psd_peak_hz' + sfx))} Hz"))
     band = o.get("letters_error_band_hz", (None, None))
+    act = summary.get("letters_act_band_hz") or (None, None)
     rows.append(("letters_error_ratio",
-                 f"letters: RMS Cartesian error before / after switch-on "
-                 f"({summary.get('letters_rms_error_ratio_judged_on', 'total')}, "
-                 f"{_fmt(band[0], '.0f')}-{_fmt(band[1], '.0f')} Hz)",
+                 f"letters: RMS Cartesian error, same window, never on / switched on "
+                 f"({_fmt(band[0], '.0f')}-{_fmt(band[1], '.0f')} Hz)",
                  f"≥ {_fmt(o.get('letters_error_ratio_min'), '.1f')}",
-                 f"{_fmt(summary.get('letters_rms_error_ratio'), '.2f')} "
+                 f"{_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')} "
+                 f"({_fmt(um(summary.get('letters_rms_vibration_error_after_uncompensated_m')))}"
+                 f" → {_fmt(um(summary.get('letters_rms_vibration_error_after_m')))} µm)"))
+    rows.append(("letters_error_ratio_band",
+                 f"letters: RMS Cartesian error, same window, never on / switched on, in the "
+                 f"compensator's band (|S| ≤ {_fmt(o.get('letters_act_s_db'), 'g')} dB: "
+                 f"{_fmt(act[0])}-{_fmt(act[1])} Hz)",
+                 f"≥ {_fmt(o.get('letters_band_ratio_min'), '.1f')}",
+                 f"{_fmt(summary.get('letters_same_window_ratio_band'), '.2f')} "
+                 f"({_fmt(um(summary.get('letters_rms_band_error_after_uncompensated_m')))} → "
+                 f"{_fmt(um(summary.get('letters_rms_band_error_after_m')))} µm)"))
+    rows.append(("letters_before_after",
+                 f"letters: RMS Cartesian error before / after switch-on, one run (the paper's "
+                 f"comparison; {_fmt(band[0], '.0f')}-{_fmt(band[1], '.0f')} Hz)", "reported",
+                 f"{_fmt(summary.get('letters_before_after_ratio'), '.2f')} "
                  f"({_fmt(um(summary.get('letters_rms_vibration_error_before_m')))} → "
                  f"{_fmt(um(summary.get('letters_rms_vibration_error_after_m')))} µm; total "
                  f"{_fmt(mm(summary.get('letters_rms_error_before_m')), '.3f')} → "
                  f"{_fmt(mm(summary.get('letters_rms_error_after_m')), '.3f')} mm)"))
+    rows.append(("ringdown_ratio",
+                 f"task: ring-down time of the y3 envelope "
+                 f"({_fmt((summary.get('ringdown_band_hz') or (None,))[0])}-"
+                 f"{_fmt((summary.get('ringdown_band_hz') or (None, None))[1])} Hz) by "
+                 f"{_fmt(o.get('ringdown_drop_db'), 'g')} dB after the motion, off / on",
+                 f"≥ {_fmt(o.get('ringdown_ratio_min'), '.1f')}",
+                 f"{_fmt(summary.get('ringdown_ratio'), '.2f')} "
+                 f"({_fmt(summary.get('ringdown_s_off'), '.3f')} s → "
+                 f"{_fmt(summary.get('ringdown_s_on'), '.3f')} s; raised k_d3 "
+                 f"{_fmt(summary.get('ringdown_s_off_kd3'), '.3f')} s → "
+                 f"{_fmt(summary.get('ringdown_s_on_kd3'), '.3f')} s)"))
+    gains = summary.get("kd3_peak_gain_db") or []
+    rows.append(("kd3_peak_gain",
+                 f"twin: FRF peak at the mode, raised minus nominal k_d3 "
+                 f"({len(gains)} configurations, linearised loop)", "reported",
+                 "-" if not gains else f"{min(gains):+.2f} … {max(gains):+.2f} dB"))
+    rows.append(("closed_loop_zeta",
+                 "closed loop: smallest ζ of the dominant 15-60 Hz modes (nominal and fitted "
+                 "models)", "reported",
+                 _fmt(summary.get("closed_loop_min_zeta"), ".3f")))
     rows.append(("torque_limits", "torque-limit violations", "0",
                  str(summary.get("torque_limit_violations", "-"))))
     return [(k, what, target, got, checks.get(k), k in req) for k, what, target, got in rows]

@@ -16,7 +16,8 @@ from ..analysis.margins import loop_margins
 from ..sim.linearize import LinearTwin, joint_loop, linearize
 from .experiments import AXIS_INDEX, raised_kd3
 
-__all__ = ["mode_peak", "joint_margins", "kd3_point", "kd3_curve", "KD3_SCALES"]
+__all__ = ["mode_peak", "joint_margins", "kd3_point", "kd3_curve", "kd3_peak_gain_db",
+           "KD3_SCALES"]
 
 KD3_SCALES = (0.3, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0, 40.0, 80.0)
 
@@ -105,3 +106,25 @@ def kd3_point(params, q_config, scale: float = 1.0) -> dict:
 def kd3_curve(params, q_config, scales=KD3_SCALES) -> list[dict]:
     """:func:`kd3_point` for each ``k_d,3`` scale (with ``"scale"`` added to each dict)."""
     return [dict(kd3_point(params, q_config, s), scale=float(s)) for s in scales]
+
+
+def kd3_peak_gain_db(params, q_configs, factor: float) -> list[float]:
+    """Raised minus nominal FRF peak at the first y3 mode, per configuration [dB].
+
+    Parameters
+    ----------
+    params : TwinParams
+    q_configs : array_like (n_cfg, 3)
+        Configurations [rad].
+    factor : float
+        ``k_d,3`` multiplier (``[validate] kd3_factor``).
+
+    Returns
+    -------
+    list of float
+        ``mode_peak`` (``y``) of the linearised loop with ``k_d,3 x factor`` minus that at
+        nominal ``k_d,3`` (positive: the raise amplifies the resonance, as in the paper).
+    """
+    raised = raised_kd3(params, factor)
+    return [mode_peak(linearize(raised, q))[1] - mode_peak(linearize(params, q))[1]
+            for q in np.asarray(q_configs, float).reshape(-1, 3)]

@@ -26,8 +26,20 @@ CHECK_SENTENCES: dict[str, tuple[str, str]] = {
         "PSD reduction at raised k_d3 {psd_kd3_db} dB >= {psd_min_db} dB",
         "PSD reduction at raised k_d3 {psd_kd3_db} dB < {psd_min_db} dB"),
     "letters_error_ratio": (
-        "letters error ratio before/after {ratio} >= {ratio_min}",
-        "letters error ratio before/after {ratio} < {ratio_min}"),
+        "letters error never on / switched on, same window, {vib_band} Hz {ratio} >= "
+        "{ratio_min}",
+        "letters error never on / switched on, same window, {vib_band} Hz {ratio} < "
+        "{ratio_min}"),
+    "letters_error_ratio_band": (
+        "letters error never on / switched on, same window, in the compensator's band "
+        "{act_band} Hz {ratio_band} >= {ratio_band_min}",
+        "letters error never on / switched on, same window, in the compensator's band "
+        "{act_band} Hz {ratio_band} < {ratio_band_min}"),
+    "ringdown_ratio": (
+        "ring-down after the motion off/on {ring_off} s / {ring_on} s = {ring_ratio} >= "
+        "{ring_min}",
+        "ring-down after the motion off/on {ring_off} s / {ring_on} s = {ring_ratio} < "
+        "{ring_min}"),
     "torque_limits": (
         "no torque-limit violation",
         "{violations} torque-limit violation(s)"),
@@ -82,6 +94,12 @@ def _num(value, spec: str) -> str:
     return format(value, spec)
 
 
+def _band(band, spec: str = ".0f") -> str:
+    if not band or len(band) != 2 or any(v is None for v in band):
+        return "-"
+    return f"{_num(band[0], spec)}-{_num(band[1], spec)}"
+
+
 def _fields(summary: dict) -> dict:
     opts = limits(summary)
     cases = summary.get("cases", [])
@@ -92,8 +110,16 @@ def _fields(summary: dict) -> dict:
             "psd_db": _num(summary.get("psd_peak_reduction_db"), ".1f"),
             "psd_kd3_db": _num(summary.get("psd_peak_reduction_db_kd3"), ".1f"),
             "psd_min_db": _num(opts.get("psd_reduction_min_db"), "g"),
-            "ratio": _num(summary.get("letters_rms_error_ratio"), ".2f"),
+            "ratio": _num(summary.get("letters_same_window_ratio_10_100"), ".2f"),
             "ratio_min": _num(opts.get("letters_error_ratio_min"), "g"),
+            "vib_band": _band(opts.get("letters_error_band_hz")),
+            "ratio_band": _num(summary.get("letters_same_window_ratio_band"), ".2f"),
+            "ratio_band_min": _num(opts.get("letters_band_ratio_min"), "g"),
+            "act_band": _band(summary.get("letters_act_band_hz"), ".1f"),
+            "ring_off": _num(summary.get("ringdown_s_off"), ".3f"),
+            "ring_on": _num(summary.get("ringdown_s_on"), ".3f"),
+            "ring_ratio": _num(summary.get("ringdown_ratio"), ".2f"),
+            "ring_min": _num(opts.get("ringdown_ratio_min"), "g"),
             "violations": summary.get("torque_limit_violations", "-")}
 
 
