@@ -8,7 +8,7 @@ import pytest
 
 from rrrvib.analysis.margins import attenuation_band_hz
 from rrrvib.validate.closed_loop import annotate_zeta_cl_min, closed_loop_min_zeta
-from rrrvib.validate.experiments import band_rms, ringdown_time_s
+from rrrvib.validate.experiments import band_rms, ringdown_floor_s, ringdown_time_s
 
 FS = 1000.0
 
@@ -21,11 +21,21 @@ def test_ringdown_of_a_decaying_sinusoid_is_ln10_over_zeta_omega(zeta):
     tau = t - 1.0
     x = np.where(tau >= 0, np.exp(-zeta * w * tau) * np.sin(w * np.sqrt(1 - zeta ** 2) * tau), 0)
     x = x + 0.3 * np.sin(2 * np.pi * 5.0 * t)          # outside the band: ignored
-    r = ringdown_time_s(x, FS, (f0 - 4.0, f0 + 4.0), 1000)
-    assert r["ringdown_s"] == pytest.approx(np.log(10.0) / (zeta * w), rel=0.08)
+    band = (f0 - 8.0, f0 + 8.0)                        # [validate] ringdown_halfband_hz
+    r = ringdown_time_s(x, FS, band, 1000)
+    assert r["ringdown_s"] == pytest.approx(np.log(10.0) / (zeta * w), rel=0.04)
     if zeta <= 0.05:  # 40 dB takes twice as long (at zeta 0.1 the band-pass's own skirt shows)
-        r40 = ringdown_time_s(x, FS, (f0 - 4.0, f0 + 4.0), 1000, drop_db=40.0)
-        assert r40["ringdown_s"] == pytest.approx(2 * np.log(10.0) / (zeta * w), rel=0.06)
+        r40 = ringdown_time_s(x, FS, band, 1000, drop_db=40.0)
+        assert r40["ringdown_s"] == pytest.approx(2 * np.log(10.0) / (zeta * w), rel=0.04)
+
+
+def test_ringdown_floor_is_the_band_pass_own_decay():
+    # an impulse has no mode: what is measured is the filter; narrower / steeper rings longer
+    wide = ringdown_floor_s(FS, (20.0, 36.0))
+    assert 0.03 < wide < 0.08
+    assert ringdown_floor_s(FS, (24.0, 32.0), order=4) > 3 * wide
+    # the measured decay of a zeta = 0.1 mode at 28 Hz (0.131 s) lies well above the floor
+    assert wide < 0.5 * np.log(10.0) / (0.1 * 2 * np.pi * 28.0)
 
 
 def test_ringdown_is_none_when_the_envelope_has_not_fallen():

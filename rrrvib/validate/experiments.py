@@ -22,6 +22,7 @@ from .references import (joint_reference, letters_path, point_to_point,
 
 __all__ = ["compensator_abcd", "raised_kd3", "psd", "psd_peak_reduction",
            "run_task", "run_letters", "rms", "band_rms", "envelope", "ringdown_time_s",
+           "ringdown_floor_s",
            "vibration_component"]
 
 
@@ -188,8 +189,8 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
         ``qd_hat_rad_s``, ``qdd_hat_rad_s2``, ...), ``psd`` (``freq_hz``, ``accel_y3_off`` /
         ``_on``, ``accel_z3_off`` / ``_on``, ``qd3_off`` / ``_on``, ``qdd3_off`` / ``_on``),
         ``reduction`` (:func:`psd_peak_reduction` of ``y3``), ``ringdown`` (``off`` / ``on``:
-        :func:`ringdown_time_s` of ``y3`` in ``mode_hz +- psd_halfband_hz`` from the end of
-        the motion, ``band_hz``), ``torque_limit_violations`` (per run).
+        :func:`ringdown_time_s` of ``y3`` in ``mode_hz +- ringdown_halfband_hz`` from the end
+        of the motion, ``band_hz``, ``floor_s`` of :func:`ringdown_floor_s`), ``torque_limit_violations`` (per run).
     """
     from ..sim.simulate import simulate_batch
 
@@ -223,11 +224,12 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
     out["reduction"] = psd_peak_reduction(f, ps["accel_y3_off"], ps["accel_y3_on"], mode_hz,
                                           opts.psd_halfband_hz)
     k_end = int(round((opts.task_hold_s + opts.task_move_s) * fs))
-    ring_band = (mode_hz - opts.psd_halfband_hz, mode_hz + opts.psd_halfband_hz)
+    ring_band = (mode_hz - opts.ringdown_halfband_hz, mode_hz + opts.ringdown_halfband_hz)
     out["ringdown"] = {name: ringdown_time_s(out[name]["accel_3_m_s2"][:, 1], fs, ring_band,
                                              k_end, drop_db=opts.ringdown_drop_db)
                        for name in ("off", "on")}
     out["ringdown"]["band_hz"] = ring_band
+    out["ringdown"]["floor_s"] = ringdown_floor_s(fs, ring_band, drop_db=opts.ringdown_drop_db)
     out["torque_limit_violations"] = np.asarray(sim["torque_limit_violations_per_run"])
     return out
 
@@ -340,16 +342,19 @@ def _same_window(out, fs, window, opts, act_band_hz) -> dict:
     return res
 
 
-def vibration_component(err, fs_hz: float, band_hz) -> np.ndarray:
+def vibration_component(err, fs_hz: float, band_hz, order: int = 4) -> np.ndarray:
     """The part of a Cartesian error history in ``band_hz`` (zero-phase Butterworth band-pass).
 
     The compensator acts only in the band of the link's vibrations, by design (paper sec. 2);
     the quasi-static part of the tip error (the tube's sag, the motion loop's tracking error)
     is outside its reach and is reported separately.
+
+    ``order``: of the Butterworth prototype (the band-pass has twice as many poles; filtered
+    forward and backward).
     """
     from scipy.signal import butter, sosfiltfilt
 
-    sos = butter(4, band_hz, btype="bandpass", fs=fs_hz, output="sos")
+    sos = butter(order, band_hz, btype="bandpass", fs=fs_hz, output="sos")
     return sosfiltfilt(sos, np.asarray(err, float), axis=0)
 
 
@@ -379,15 +384,32 @@ def band_rms(err, fs_hz: float, band_hz, window=None) -> float:
     return rms(part if window is None else part[np.asarray(window, bool)])
 
 
-def envelope(x, fs_hz: float, band_hz) -> np.ndarray:
+#: order of the band-pass of the ring-down envelope: a 2nd-order zero-phase band-pass of
+#: mode +- 8 Hz rings 20 dB down in 0.054 s by itself (4th order, +- 4 Hz: 0.20 s, longer
+#: than a zeta = 0.1 mode at 28 Hz takes), see :func:`ringdown_floor_s`
+RINGDOWN_ORDER = 2
+
+
+def envelope(x, fs_hz: float, band_hz, order: int = RINGDOWN_ORDER) -> np.ndarray:
     """Envelope of the ``band_hz`` part of ``x``: ``|hilbert(bandpass(x))|``
-    (:func:`vibration_component`, zero-phase)."""
+    (:func:`vibration_component` of ``order``, zero-phase)."""
     from scipy.signal import hilbert
 
-    return np.abs(hilbert(vibration_component(np.asarray(x, float), fs_hz, band_hz)))
+    return np.abs(hilbert(vibration_component(np.asarray(x, float), fs_hz, band_hz, order)))
 
 
-def ringdown_time_s(x, fs_hz: float, band_hz, start_index: int, *, drop_db: float = 20.0):
+def ringdown_floor_s(fs_hz: float, band_hz, *, drop_db: float = 20.0,
+                     order: int = RINGDOWN_ORDER) -> float:
+    """The shortest ring-down :func:`ringdown_time_s` can measure: that of an impulse (the
+    band-pass's own decay) [s]."""
+    n = int(round(8.0 * fs_hz / max(band_hz[1] - band_hz[0], 1.0))) + 2
+    x = np.zeros(2 * n)
+    x[n // 2] = 1.0
+    return ringdown_time_s(x, fs_hz, band_hz, n // 2, drop_db=drop_db, order=order)["ringdown_s"]
+
+
+def ringdown_time_s(x, fs_hz: float, band_hz, start_index: int, *, drop_db: float = 20.0,
+                    order: int = RINGDOWN_ORDER):
     """Time for the envelope of ``x``'s ``band_hz`` part to fall ``drop_db`` below its peak.
 
     Parameters
@@ -401,14 +423,18 @@ def ringdown_time_s(x, fs_hz: float, band_hz, start_index: int, *, drop_db: floa
         The sample from which the ring-down is judged (the end of the motion).
     drop_db : float
         The fall of the envelope that defines the time [dB] (20 dB: to a tenth).
+    order : int
+        Order of the zero-phase Butterworth band-pass (:func:`envelope`).
 
     Returns
     -------
     dict
         ``ringdown_s``: from the envelope's peak at or after ``start_index`` to the last sample
         at which it is still above ``peak * 10^(-drop_db / 20)`` (beats between close modes
-        count until the last one has decayed); ``None`` when the envelope is above that level
-        at the end of the record (not decayed, or the noise floor is higher).
+        count until the last one has decayed), the crossing interpolated in ``log``; the
+        record's last 5 % (filter end effects) are not searched. ``None`` when the envelope
+        is above that level where the search ends (not decayed, or the noise floor is
+        higher).
         ``peak``, ``peak_s`` (time of the peak from ``start_index``), ``floor`` (median of
         the envelope over the record's last 10 %), ``level`` (the threshold).
 
@@ -416,17 +442,19 @@ def ringdown_time_s(x, fs_hz: float, band_hz, start_index: int, *, drop_db: floa
     -----
     For ``x = exp(-zeta omega t) sin(omega_d t)`` the envelope is ``exp(-zeta omega t)``
     and the time is ``ln(10^(drop_db / 20)) / (zeta omega)`` (``ln 10 / (zeta omega)`` for
-    20 dB).
+    20 dB). The band-pass rings too: a decay faster than :func:`ringdown_floor_s` cannot be
+    told from it.
     """
-    env = envelope(x, fs_hz, band_hz)[int(start_index):]
+    env = envelope(x, fs_hz, band_hz, order)[int(start_index):]
     k0 = int(np.argmax(env))
     peak = float(env[k0])
     level = peak * 10.0 ** (-drop_db / 20.0)
     floor = float(np.median(env[-max(1, env.size // 10):]))
-    above = np.flatnonzero(env[k0:] > level)
+    end = env.size - max(2, env.size // 20)     # the last 5 % carry the filters' end effects
+    above = np.flatnonzero(env[k0:end] > level)
     last = int(above[-1]) if above.size else 0
     t = None
-    if k0 + last < env.size - 1 - max(1, env.size // 20):   # decayed before the record's end
+    if k0 + last < end - 1:                      # decayed before the record's end
         e0, e1 = np.log(env[k0 + last]), np.log(env[k0 + last + 1])
         t = float((last + (e0 - np.log(level)) / (e0 - e1)) / fs_hz)   # log-linear crossing
     return {"ringdown_s": t, "peak": peak, "peak_s": float(k0 / fs_hz), "floor": floor,

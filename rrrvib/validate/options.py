@@ -67,8 +67,10 @@ class ValidateOptions(Options):
     psd_halfband_hz: float = option(4.0, lo=0.0, lo_open=True, hi=1e4)
     #: required reduction of the y3 PSD peak [dB]
     psd_reduction_min_db: float = option(20.0, lo=-200.0, hi=200.0)
-    #: fall of the y3 envelope (mode +- psd_halfband_hz) that defines the ring-down time [dB]
+    #: fall of the y3 envelope that defines the ring-down time [dB]
     ringdown_drop_db: float = option(20.0, lo=0.0, lo_open=True, hi=200.0)
+    #: the ring-down envelope's band: mode +- this [Hz]
+    ringdown_halfband_hz: float = option(8.0, lo=0.0, lo_open=True, hi=1e4)
     #: required ring-down time off / on after the motion
     ringdown_ratio_min: float = option(3.0, lo=0.0, lo_open=True, hi=1e6)
     #: compensator input in the motion experiments: "deviation" (the accelerometer output

@@ -155,6 +155,7 @@ def run_experiments(K_by_axis: dict, setup: ValidationSetup, mode_hz: float, tic
         "ringdown_s_on": ring["on"],
         "ringdown_ratio": ring_ratio,
         "ringdown_band_hz": [float(v) for v in task["ringdown"]["band_hz"]],
+        "ringdown_floor_s": task["ringdown"]["floor_s"],
         "ringdown_s_off_kd3": ring_k["off"],
         "ringdown_s_on_kd3": ring_k["on"],
         "kd3_peak_gain_db": (None if q_config_rad is None or not np.size(q_config_rad) else
