@@ -45,6 +45,7 @@ TOLERANCES = {
     "mode_hz": (0.02, 0.0),
     "stable": (0.0, 0.0),
     "passed": (0.0, 0.0),
+    "zeta_cl_min": (0.0, 0.03),          # smallest damping of the dominant closed-loop modes
 }
 
 #: frequencies where the nominal model and the uncertainty weight are compared [Hz]
@@ -124,7 +125,8 @@ def compute(dataset=DATASET, config=CONFIG) -> dict:
         for case in val["summary"]["cases"]:
             out["validate"][case["name"]] = {k: case.get(k) for k in
                                              ("stable", "pm_deg", "gm_db", "s_at_mode_db",
-                                              "s_max_db", "s_max_hz", "mode_hz", "passed")}
+                                              "s_max_db", "s_max_hz", "mode_hz", "passed",
+                                              "zeta_cl_min")}
         out["check_hz"] = CHECK_HZ
     return json.loads(json.dumps(out, default=float))
 
