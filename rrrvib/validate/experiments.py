@@ -190,7 +190,8 @@ def run_task(params, opts, compensator, *, seed: int, mode_hz: float, tag: int =
         ``_on``, ``accel_z3_off`` / ``_on``, ``qd3_off`` / ``_on``, ``qdd3_off`` / ``_on``),
         ``reduction`` (:func:`psd_peak_reduction` of ``y3``), ``ringdown`` (``off`` / ``on``:
         :func:`ringdown_time_s` of ``y3`` in ``mode_hz +- ringdown_halfband_hz`` from the end
-        of the motion, ``band_hz``, ``floor_s`` of :func:`ringdown_floor_s`), ``torque_limit_violations`` (per run).
+        of the motion, ``band_hz``, ``floor_s`` of :func:`ringdown_floor_s`),
+        ``torque_limit_violations`` (per run).
     """
     from ..sim.simulate import simulate_batch
 

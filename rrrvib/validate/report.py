@@ -144,9 +144,9 @@ def _fig_task(A, summary):
             axs[1].set_title(f"peak reduction {red:.1f} dB", fontsize=9)
         sfx = "" if key == "task" else "_kd3"
         r_off, r_on = (summary.get(f"ringdown_s_{k}{sfx}") for k in ("off", "on"))
-        axs[0].set_title(f"ring-down ({_fmt(summary.get('options', {}).get('ringdown_drop_db'), 'g')}"
-                         f" dB) after the motion: off {_fmt(r_off, '.3f')} s, on "
-                         f"{_fmt(r_on, '.3f')} s", fontsize=9)
+        drop = summary.get("options", {}).get("ringdown_drop_db")
+        axs[0].set_title(f"ring-down ({_fmt(drop, 'g')} dB) after the motion: off "
+                         f"{_fmt(r_off, '.3f')} s, on {_fmt(r_on, '.3f')} s", fontsize=9)
         axs[1].legend(fontsize=7)
         figs[stem] = fig
     return figs
@@ -294,8 +294,8 @@ def _fig_letters(A, summary):
     b, a = summary.get("letters_rms_error_before_m"), summary.get("letters_rms_error_after_m")
     if b is not None and a is not None:
         lo, hi = summary.get("options", {}).get("letters_error_band_hz", (None, None))
-        axs[0].set_title(f"RMS error before {1e3 * b:.3f} mm, after {1e3 * a:.3f} mm; same "
-                         f"window never on / on: {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz "
+        axs[0].set_title(f"RMS error before {1e3 * b:.3f} mm, after {1e3 * a:.3f} mm\nsame "
+                         f"window, never on / switched on: {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz "
                          f"{_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')}x, "
                          f"compensator's band "
                          f"{_fmt(summary.get('letters_same_window_ratio_band'), '.2f')}x",
@@ -380,11 +380,13 @@ def format_table(summary: dict) -> str:
         line += (f"; {_fmt(lo, '.0f')}-{_fmt(hi, '.0f')} Hz part: before {_fmt(1e6 * vb, '.1f')} um, "
                  f"after {_fmt(1e6 * va, '.1f')} um"
                  + ("" if vo is None else f" (uncompensated, same window: {_fmt(1e6 * vo, '.1f')} um)"))
-    out.append(line + f"; ratio before/after {_fmt(summary.get('letters_before_after_ratio'), '.2f')}")
+    out.append(line + "; ratio before/after "
+               f"{_fmt(summary.get('letters_before_after_ratio'), '.2f')}")
     lo, hi = o.get("letters_error_band_hz", (None, None))
     band = summary.get("letters_act_band_hz") or (None, None)
     out.append(f"letters, same window never on / switched on: {_fmt(lo, '.0f')}-"
-               f"{_fmt(hi, '.0f')} Hz {_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')}"
+               f"{_fmt(hi, '.0f')} Hz "
+               f"{_fmt(summary.get('letters_same_window_ratio_10_100'), '.2f')}"
                f" (target >= {_fmt(o.get('letters_error_ratio_min'), 'g')}), compensator's band "
                f"{_fmt(band[0])}-{_fmt(band[1])} Hz "
                f"{_fmt(summary.get('letters_same_window_ratio_band'), '.2f')} (target >= "
