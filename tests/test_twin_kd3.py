@@ -84,3 +84,26 @@ def test_gain_margin_puts_a_pole_on_the_unit_circle(grid):
 def test_raised_kd3_raises_the_frf_peak_3_db(grid):
     _, rows = grid
     assert all(b["peak_db"] - a["peak_db"] >= 3.0 for a, b in rows)
+
+
+def test_kd3_peak_gain_against_a_dense_frequency_response(grid):
+    import control as ct
+
+    from rrrvib.validate.experiments import raised_kd3
+    from rrrvib.validate.twin_kd3 import kd3_peak_gain_db
+
+    params, rows = grid
+    q = np.array([[0.0, 0.55, -0.5], [0.0, 0.2, -2.0]])
+    gains = kd3_peak_gain_db(params, q, KD3_FACTOR)
+
+    def peak_db(p, qc):  # python-control on a dense grid around the mode, no refinement
+        lin = linearize(p, qc)
+        f = np.linspace(24.0, 32.0, 16001)
+        resp = ct.frequency_response(lin.sys_accel_true[1, 1], 2 * np.pi * f)
+        return 20 * np.log10(np.max(np.abs(np.squeeze(resp.magnitude))))
+
+    for g, qc in zip(gains, q):
+        oracle = peak_db(raised_kd3(params, KD3_FACTOR), qc) - peak_db(params, qc)
+        assert g == pytest.approx(oracle, abs=0.01)
+    # the configurations of the grid: the same numbers as its rows (q2 = 0.55, q3 = -0.5: row 7)
+    assert gains[0] == pytest.approx(rows[7][1]["peak_db"] - rows[7][0]["peak_db"], abs=1e-9)
