@@ -3,7 +3,7 @@
 What each stage found, read back from the file it wrote: the end-of-stage summary on the
 terminal and ``rrrvib show`` print the same lines.
 
-- excite/import: source, sampling, configurations, axes, record length.
+- excite/import: source, sampling, configurations, axes (or channels and loops), record length.
 - identify: per axis the modes and damping ratios (range over the configurations), the worst
   fit misfit and its configuration, the nominal configuration.
 - synth: per axis gamma (and the optimum of the gamma step), order, PM/GM, ``|S|`` at the mode,
@@ -32,8 +32,30 @@ def _span(values, spec: str) -> str:
         f"{format(lo, spec)}-{format(hi, spec)}"
 
 
+def _excite_channels(ex: dict) -> list[str]:
+    fs = float(ex["fs_hz"])
+    shape = ex["input"].shape
+
+    def chans(side):
+        return ", ".join(f"{n} [{u}]" for n, u in zip(np.atleast_1d(ex[f"{side}_names"]),
+                                                       np.atleast_1d(ex[f"{side}_units"])))
+
+    names_in, names_out = np.atleast_1d(ex["input_names"]), np.atleast_1d(ex["output_names"])
+    loops = ", ".join(f"{n} ({names_in[i]} -> {names_out[o]})" for n, i, o in zip(
+        np.atleast_1d(ex["loop_names"]), np.atleast_1d(ex["loop_input"]),
+        np.atleast_1d(ex["loop_output"])))
+    period = int(np.asarray(ex["period_samples"]))
+    return [f"source {ex['@attrs'].get('source', '?')}: {shape[0]} configurations x "
+            f"{shape[1]} experiments, {shape[2] / fs:.3g} s records at {fs:g} Hz"
+            + (f", period {period} samples" if period else ""),
+            f"inputs {chans('input')}; outputs {chans('output')}",
+            f"loops {loops}"]
+
+
 def _excite(art: Artifact) -> list[str]:
     ex = art.get("excite")
+    if ex.get("@attrs", {}).get("layout") == "channels":
+        return _excite_channels(ex)
     fs = float(ex["fs_hz"])
     shape = ex["force_3_n"].shape
     axes = [str(a) for a in np.atleast_1d(ex["axes"])]

@@ -54,13 +54,15 @@ def run_import(manifest, config_text: str, seed: int, output, *, force: bool = F
     """Convert a manifest of recorded time series into an excitation dataset at ``output``."""
     from pathlib import Path
 
-    from .importer import import_manifest
     from ..config import parse_config
+    from ..io.excite_file import excite_channels_tree
+    from .importer import import_manifest
 
     cfg = parse_config(config_text, "--config")
     check_output(output, force, [manifest])
     result = import_manifest(manifest, limit_bytes=budget.memory_limit_gb(cfg) * budget.GB)
     inputs = {"manifest": Path(manifest)}
     inputs.update({f"record_{i}": p for i, p in enumerate(result.pop("files"), start=1)})
-    return write_artifact(output, STAGE, excite_tree(result, "import"), config_text=config_text,
+    tree = excite_channels_tree if result.pop("layout") == "channels" else excite_tree
+    return write_artifact(output, STAGE, tree(result, "import"), config_text=config_text,
                           seed=seed, inputs=inputs, force=force)

@@ -22,7 +22,7 @@ from .budget import GB
 from .regular import check_regular
 from .provenance import (FORMAT_VERSION, check_unchanged, check_upstream, file_snapshot,
                          prefetch_sha256, prefetch_upstream, provenance_attrs)
-from .schema import SCHEMAS, Field, Unloaded
+from .schema import SCHEMAS, Field, Unloaded, schema_of
 
 _COMPRESS_MIN_BYTES = 1 << 20
 _ALWAYS_LOAD_BYTES = 1 << 16  # datasets below this size are loaded even by a partial read
@@ -324,7 +324,7 @@ def _lookup(tree: dict, key: str):
 
 def validate_tree(tree: dict, stage: str, source: str) -> None:
     """Check ``tree`` against ``SCHEMAS[stage]``; raise :class:`DataFormatError` on the first problem."""
-    schema = SCHEMAS[stage]
+    schema = schema_of(stage, tree)
     axes = _lookup(tree, schema.axes_key) if schema.axes_key else None
     if schema.axes_key:
         if axes is None:

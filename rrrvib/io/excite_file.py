@@ -14,8 +14,8 @@ import numpy as np
 
 from .artifact import Artifact, read_artifact
 
-__all__ = ["STAGE", "UNITS", "ExciteData", "excite_tree", "read_excite", "excitation_arrays",
-           "excitation"]
+__all__ = ["STAGE", "UNITS", "CHANNELS", "ExciteData", "excite_tree", "excite_channels_tree",
+           "read_excite", "excitation_arrays", "excitation"]
 
 STAGE = "excite"
 
@@ -53,6 +53,59 @@ def excite_tree(result: dict, source: str) -> dict:
             group[key] = np.asarray(result[key], dtype=float)
     if result.get("counts_per_rev") is not None:
         group["@attrs"]["counts_per_rev"] = int(result["counts_per_rev"])
+    return {"excite": group}
+
+
+#: the ``layout`` attribute of the channels layout (any machine's inputs and outputs)
+CHANNELS = "channels"
+
+#: units of the channels layout's datasets (each channel's own in ``input_units`` /
+#: ``output_units``)
+CHANNEL_UNITS = {
+    "input": "per channel: input_units",
+    "output": "per channel: output_units",
+    "q_config_rad": "rad",
+    "fs_hz": "Hz",
+    "period_samples": "samples",
+}
+
+
+def excite_channels_tree(result: dict, source: str = "import") -> dict:
+    """The content of an excitation dataset in the channels layout (any machine).
+
+    Parameters
+    ----------
+    result : dict
+        ``fs_hz``; ``q_config_rad`` (n_cfg, n_q), n_q may be 0; ``input`` (n_cfg, n_exp, N,
+        n_in) and ``output`` (n_cfg, n_exp, N, n_out) samples in their declared units;
+        ``input_names``, ``input_kinds``, ``input_units`` (n_in,), ``output_names``,
+        ``output_kinds``, ``output_units`` (n_out,); ``loop_names``, ``loop_input``,
+        ``loop_output`` (n_loop,), the loops' indices into the inputs and outputs;
+        ``period_samples`` (0 = not declared).
+    source : str
+        The ``excite`` group's ``source`` attribute.
+
+    Notes
+    -----
+    Layout and kinds: ``docs/data-format.md``; schema: :data:`rrrvib.io.schema.EXCITE_CHANNELS`.
+    """
+    text = lambda key: np.asarray([str(v) for v in result[key]], dtype=str)  # noqa: E731
+    index = lambda key: np.asarray(result[key], dtype=np.int64).reshape(-1)  # noqa: E731
+    group: dict = {
+        "@attrs": {"source": source, "layout": CHANNELS,
+                   "units_json": json.dumps(CHANNEL_UNITS, sort_keys=True)},
+        "fs_hz": np.float64(result["fs_hz"]),
+        "q_config_rad": np.asarray(result["q_config_rad"], dtype=float).reshape(
+            np.shape(result["input"])[0], -1),
+        "input": np.asarray(result["input"], dtype=float),
+        "output": np.asarray(result["output"], dtype=float),
+        "period_samples": np.int64(result.get("period_samples") or 0),
+    }
+    for key in ("input_names", "input_kinds", "input_units", "output_names", "output_kinds",
+                "output_units", "loop_names"):
+        group[key] = text(key)
+    for key in ("loop_input", "loop_output"):
+        group[key] = index(key)
     return {"excite": group}
 
 

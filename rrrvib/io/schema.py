@@ -77,6 +77,59 @@ def _check_excite(tree: dict, source: str) -> None:
             f"'excite/accel_3_m_s2' {np.shape(ex['accel_3_m_s2'])} differ in shape")
 
 
+def _shape(value) -> tuple:
+    return tuple(value.shape) if isinstance(value, (np.ndarray, Unloaded)) else np.shape(value)
+
+
+def _texts(ex: dict, key: str) -> list[str]:
+    return [str(v) for v in np.atleast_1d(ex[key])]
+
+
+def _check_excite_channels(tree: dict, source: str) -> None:
+    """The channels layout: shapes agree, kinds and units are known, loops index channels."""
+    from ..kinds import INPUT_KINDS, OUTPUT_KINDS, SENSOR
+
+    _check_fs(tree, "excite/fs_hz", source)
+    ex = tree["excite"]
+    u, y = _shape(ex["input"]), _shape(ex["output"])
+    if u[:3] != y[:3] or 0 in u[:3]:
+        raise DataFormatError(f"{source}: datasets 'excite/input' {u} and 'excite/output' {y} "
+                              "must share (n_configs, n_experiments, n_samples), none zero")
+    q = _shape(ex["q_config_rad"])
+    if len(q) != 2 or q[0] != u[0]:
+        raise DataFormatError(f"{source}: dataset 'excite/q_config_rad' has shape {q}, "
+                              f"expected ({u[0]}, n_q)")
+    for side, n, kinds in (("input", u[3], INPUT_KINDS), ("output", y[3], OUTPUT_KINDS)):
+        names, kind, unit = (_texts(ex, f"{side}_{k}") for k in ("names", "kinds", "units"))
+        if not len(names) == len(kind) == len(unit) == n or n == 0:
+            raise DataFormatError(f"{source}: 'excite/{side}' has {n} channels, "
+                                  f"'{side}_names' / '_kinds' / '_units' {len(names)} / "
+                                  f"{len(kind)} / {len(unit)}")
+        if len(set(names)) != n or not all(names):
+            raise DataFormatError(f"{source}: dataset 'excite/{side}_names' must hold distinct "
+                                  "non-empty names")
+        for nm, k, un in zip(names, kind, unit):
+            if k not in kinds:
+                raise DataFormatError(f"{source}: {side} {nm!r} has kind {k!r}, expected one "
+                                      f"of {', '.join(kinds)}")
+            if k != SENSOR and un != kinds[k]:
+                raise DataFormatError(f"{source}: {side} {nm!r} ({k}) has unit {un!r}, "
+                                      f"expected {kinds[k]!r}")
+    loops = _texts(ex, "loop_names")
+    li, lo = (np.atleast_1d(np.asarray(ex[k])) for k in ("loop_input", "loop_output"))
+    if not loops or len(set(loops)) != len(loops) or li.shape != (len(loops),) \
+            or lo.shape != (len(loops),):
+        raise DataFormatError(f"{source}: 'excite/loop_names', 'loop_input', 'loop_output' "
+                              "must be one entry per loop, at least one, names distinct")
+    if np.any(li < 0) or np.any(li >= u[3]) or np.any(lo < 0) or np.any(lo >= y[3]):
+        raise DataFormatError(f"{source}: 'excite/loop_input' / 'loop_output' index beyond "
+                              f"the {u[3]} inputs / {y[3]} outputs")
+    period = int(np.asarray(ex["period_samples"]))
+    if period < 0 or period == 1 or (period and u[2] % period):
+        raise DataFormatError(f"{source}: dataset 'excite/period_samples' = {period} does not "
+                              f"divide the {u[2]} samples (0: not periodic)")
+
+
 def _check_frf(tree: dict, source: str) -> None:
     H = _get(tree, "frf/H")
     f = _get(tree, "frf/freq_hz")
@@ -155,6 +208,20 @@ def _ss(group: str) -> tuple[Field, ...]:
 #: the root datasets of a stage result: its sampling frequency and the axes of its ``{axis}`` paths
 _RATE_AND_AXES = (Field("fs_hz", "f", 0), Field("axes", "str"))
 
+#: the excitation dataset in the channels layout (``/excite`` attribute ``layout = "channels"``)
+EXCITE_CHANNELS = Schema(
+    fields=(
+        Field("excite/fs_hz", "f", 0),
+        Field("excite/q_config_rad", "f", 2),
+        *_each("excite", ("input", "output"), "f", 4),
+        *_each("excite", ("input_names", "input_kinds", "input_units", "output_names",
+                          "output_kinds", "output_units", "loop_names"), "str"),
+        *_each("excite", ("loop_input", "loop_output"), "iu", 1),
+        Field("excite/period_samples", "iu", 0),
+    ),
+    check=_check_excite_channels,
+)
+
 SCHEMAS: dict[str, Schema] = {
     "excite": Schema(
         fields=(
@@ -201,3 +268,14 @@ SCHEMAS: dict[str, Schema] = {
         ),
     ),
 }
+
+
+def schema_of(stage: str, tree: dict) -> Schema:
+    """The schema ``tree`` of ``stage`` follows: :data:`EXCITE_CHANNELS` for an excitation
+    dataset whose ``/excite`` group says ``layout = "channels"``, else ``SCHEMAS[stage]``."""
+    if stage == "excite":
+        group = tree.get("excite")
+        attrs = group.get("@attrs", {}) if isinstance(group, dict) else {}
+        if attrs.get("layout") == "channels":
+            return EXCITE_CHANNELS
+    return SCHEMAS[stage]
