@@ -72,7 +72,7 @@ def record_arrays(path: Path, cols: dict[str, np.ndarray], axis: str, fs_hz: flo
     if np.ptp(u) <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
         raise DataFormatError(f"{path}: column {need[0]} is constant: no excitation on axis {axis}")
     if t_name:
-        fs_t, rel = sample_rate(cols[t_name], time_precision, str(path), t_name)
+        fs_t, rel = sample_rate(cols[t_name], time_precision, str(path), f"column {t_name}")
         if fs_hz is not None and abs(fs_t - fs_hz) > max(1e-6, 3 * rel) * fs_hz:
             raise DataFormatError(f"{path}: time column gives {fs_t:.6g} Hz, manifest says "
                                   f"fs_hz = {fs_hz:g}")

@@ -79,20 +79,24 @@ class Table:
     lines: np.ndarray | None = None
     _tokens: list | None = field(default=None, repr=False)
 
-    def precision(self, column: int) -> tuple[int, int] | None:
-        """Text files: ``(significant digits, decimal places)`` printed in matrix column
-        ``column`` (the most any of its numbers shows); ``None`` for binary files."""
+    def precision(self, column: int) -> tuple[int, int, bool] | None:
+        """Text files: how matrix column ``column`` is printed: ``(significant digits,
+        decimal places, fixed)`` -- the most digits and places any of its numbers shows, and
+        whether it is fixed-point (``%.4f``: some number ends in a zero after the point);
+        ``None`` for binary files."""
         if self._tokens is None:
             return None
         digits = places = 0
+        fixed = False
         for row in self._tokens:
-            d, p = _printed_precision(row[column])
-            digits, places = max(digits, d), max(places, p)
-        return digits, places
+            d, p, z = _printed_precision(row[column])
+            digits, places, fixed = max(digits, d), max(places, p), fixed or z
+        return digits, places, fixed
 
 
-def _printed_precision(token: str) -> tuple[int, int]:
-    """Significant digits and decimal places (after the exponent) of a number as printed."""
+def _printed_precision(token: str) -> tuple[int, int, bool]:
+    """Significant digits, decimal places (after the exponent) and a trailing zero after the
+    point, of a number as printed."""
     s = token.strip().lstrip("+-")
     mantissa, _, exp = s.lower().partition("e")
     whole, _, frac = mantissa.partition(".")
@@ -101,7 +105,7 @@ def _printed_precision(token: str) -> tuple[int, int]:
         e = int(exp) if exp else 0
     except ValueError:
         e = 0
-    return len(digits), len(frac) - e
+    return len(digits), len(frac) - e, not exp and frac.endswith("0")
 
 
 def _check_size(path: Path, need_bytes: float, limit_bytes: float, what: str) -> None:
