@@ -45,8 +45,11 @@ def _excite_channels(ex: dict) -> list[str]:
         np.atleast_1d(ex["loop_names"]), np.atleast_1d(ex["loop_input"]),
         np.atleast_1d(ex["loop_output"])))
     period = int(np.asarray(ex["period_samples"]))
-    return [f"source {ex['@attrs'].get('source', '?')}: {shape[0]} configurations x "
-            f"{shape[1]} experiments, {shape[2] / fs:.3g} s records at {fs:g} Hz"
+    def count(n, what):
+        return f"{n} {what}" + ("s" if n != 1 else "")
+
+    return [f"source {ex['@attrs'].get('source', '?')}: {count(shape[0], 'configuration')} x "
+            f"{count(shape[1], 'experiment')}, {shape[2] / fs:.3g} s records at {fs:g} Hz"
             + (f", period {period} samples" if period else ""),
             f"inputs {chans('input')}; outputs {chans('output')}",
             f"loops {loops}"]

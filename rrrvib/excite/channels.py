@@ -82,6 +82,9 @@ def find_column(table: Table, rec: Record, channel: str, required: bool = True):
         if channel in cols:
             j = cols.index(channel)
             return table.matrix[:, j], j, f"column {j + 1}"
+        if required:
+            raise DataFormatError(f"{rec.where}: {channel!r} is not in columns = "
+                                  f"{list(cols)}; name its column {channel!r} there")
     else:
         found = _by_name(table, channel)
         if found is not None:

@@ -86,26 +86,32 @@ class Table:
         ``None`` for binary files."""
         if self._tokens is None:
             return None
+        flat, width = self._tokens
         digits = places = 0
         fixed = False
-        for row in self._tokens:
-            d, p, z = _printed_precision(row[column])
-            digits, places, fixed = max(digits, d), max(places, p), fixed or z
+        for tok in flat[column::width]:
+            d, p, z = _printed_precision(tok)
+            if d > digits:
+                digits = d
+            if p > places:
+                places = p
+            fixed = fixed or z
         return digits, places, fixed
 
 
 def _printed_precision(token: str) -> tuple[int, int, bool]:
     """Significant digits, decimal places (after the exponent) and a trailing zero after the
     point, of a number as printed."""
-    s = token.strip().lstrip("+-")
-    mantissa, _, exp = s.lower().partition("e")
-    whole, _, frac = mantissa.partition(".")
-    digits = (whole + frac).lstrip("0")
-    try:
-        e = int(exp) if exp else 0
-    except ValueError:
-        e = 0
-    return len(digits), len(frac) - e, not exp and frac.endswith("0")
+    s = token.lstrip("+-")
+    exp = 0
+    if "e" in s or "E" in s:
+        s, _, e = s.lower().partition("e")
+        try:
+            exp = int(e)
+        except ValueError:
+            exp = 0
+    whole, _, frac = s.partition(".")
+    return len((whole + frac).lstrip("0")), len(frac) - exp, not exp and frac[-1:] == "0"
 
 
 def _check_size(path: Path, need_bytes: float, limit_bytes: float, what: str) -> None:
@@ -183,7 +189,7 @@ def _read_text(path: Path) -> Table:
                               "or plain ASCII") from None
     if "\x00" in text:
         raise DataFormatError(f"{path}: holds NUL bytes: not a text table")
-    rows, lines = [], []
+    rows = []
     for lineno, line in enumerate(text.splitlines(), start=1):  # LF, CRLF or CR
         s = line.strip().lstrip("\ufeff")
         if s and not s.startswith(_COMMENT):
@@ -202,31 +208,40 @@ def _read_text(path: Path) -> Table:
             seen.add(name)
         rows = rows[1:]
     width = len(header) if header is not None else len(first)
-    tokens = []
+    if not rows:
+        raise DataFormatError(f"{path}: a header line and no data")
+    body = "\n".join(line for _, line in rows)
+    flat = (body.replace(sep, " ") if sep else body).split()
+    data = None
+    if len(flat) == width * len(rows) and (sep is None or body.count(sep) ==
+                                           (width - 1) * len(rows)):
+        try:
+            data = np.array(flat, dtype=float).reshape(len(rows), width)
+        except ValueError:
+            data = None
+    if data is None:  # find the line to name
+        _text_problem(path, rows, sep, width, header)
+    lines = np.array([lineno for lineno, _ in rows])
+    table = Table(path, matrix=data, names=header, lines=lines, _tokens=(flat, width))
+    if header is not None:
+        table.variables = {name: data[:, i] for i, name in enumerate(header)}
+    return table
+
+
+def _text_problem(path: Path, rows: list, sep: str | None, width: int, header) -> None:
+    """Raise the message naming the first line of a text table that does not parse."""
     for lineno, line in rows:
         row = _split(line, sep)
         if len(row) != width:
             what = f"header has {width}" if header is not None else \
                 f"line {rows[0][0]} has {width}"
             raise DataFormatError(f"{path}: line {lineno} has {len(row)} fields, {what}")
-        tokens.append(row)
-        lines.append(lineno)
-    if not tokens:
-        raise DataFormatError(f"{path}: a header line and no data")
-    try:
-        data = np.array(tokens, dtype=float).reshape(len(tokens), width)
-    except ValueError:
-        for (lineno, _), row in zip(rows, tokens):
-            for j, tok in enumerate(row):
-                if not _NUMBER.match(tok):
-                    col = header[j] if header is not None else f"column {j + 1}"
-                    raise DataFormatError(f"{path}: non-numeric value {tok[:40]!r} at line "
-                                          f"{lineno}, {col}") from None
-        raise DataFormatError(f"{path}: non-numeric value") from None
-    table = Table(path, matrix=data, names=header, lines=np.asarray(lines), _tokens=tokens)
-    if header is not None:
-        table.variables = {name: data[:, i] for i, name in enumerate(header)}
-    return table
+        for j, tok in enumerate(row):
+            if not _NUMBER.match(tok):
+                col = repr(header[j]) if header is not None else f"column {j + 1}"
+                raise DataFormatError(f"{path}: non-numeric value {tok[:40]!r} at line "
+                                      f"{lineno}, {col}")
+    raise DataFormatError(f"{path}: non-numeric value")
 
 
 # --- MATLAB -----------------------------------------------------------------------------------

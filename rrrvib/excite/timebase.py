@@ -68,6 +68,8 @@ def _shortest(fs_hz: float, dt_s: float, err_s: float) -> float:
 def _rate_of(t: np.ndarray, q: np.ndarray) -> float:
     """The shortest rate within the rounding of a stretch ``t`` of uniform times."""
     step = (t[-1] - t[0]) / (t.size - 1)
+    if not step > 0 or not np.all(np.diff(t) > 0):
+        return 0.0
     return _shortest(1.0 / step, step, (q[0] + q[-1]) / (t.size - 1))
 
 
