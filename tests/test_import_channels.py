@@ -249,3 +249,77 @@ def test_rrr_form_still_writes_the_twin_layout(tmp_path):
         assert "layout" not in fh["excite"].attrs and list(fh["excite"]) == [
             "accel_3_m_s2", "axes", "force_3_n", "fs_hz", "q_config_rad"]
         np.testing.assert_array_equal(fh["excite/accel_3_m_s2"][0, 0, :, 1], cols["accel_y"])
+
+
+SISO = """[[input]]
+name = "force"
+kind = "force"
+unit = "N"
+[[output]]
+name = "accel"
+kind = "acceleration"
+unit = "m/s^2"
+"""
+
+
+def _record(file="siso_random_csv.csv", extra=""):
+    return f'[[record]]\nfile = "{file}"\n{extra}'
+
+
+@pytest.mark.parametrize("text, message", [
+    (SISO + _record(extra='columns = ["t", "force"]\n'),
+     r"record 1 \(siso_random_csv\.csv\): columns lists 2 names, the file has 3 columns"),
+    (SISO + _record(extra="q_rad = [0.1]\n") + _record(),
+     r"record 2: q_rad must be given in every record or in none"),
+    (SISO + _record(extra="q_rad = [0.1]\n") + _record(extra="q_rad = [0.1]\n")
+     + _record(extra="q_rad = [0.2]\n"),
+     r"configuration q_rad = \[0\.2\] has 1 record\(s\), another has 2; every configuration "
+     r"needs the same number of experiments"),
+    ("period_samples = 1000\n" + SISO + _record(),
+     r"period_samples = 1000 does not divide the records' 32768 samples"),
+    (SISO + _record(extra='colums = ["t"]\n'),
+     r"record 1: unknown key 'colums' \(allowed: columns, file, matrix, q_rad\)"),
+    ('time_column = ""\n' + SISO + _record(),
+     r"siso_random_csv\.csv: time_column = \"\" and no fs_hz in the manifest: add fs_hz = "
+     r"<rate in Hz>"),
+    (SISO.replace('name = "force"', 'name = "f1"') + SISO.split("[[output]]")[0] + _record(),
+     r"2 inputs and 1 outputs: declare the loops to compensate with \[\[loop\]\]"),
+    (SISO.split("[[output]]")[0] + _record(),
+     r"no \[\[output\]\] entries: declare each output with name, kind \(acceleration \| "
+     r"velocity \| displacement \| sensor\) and unit"),
+])
+def test_more_messages(tmp_path, text, message):
+    corpus_case(tmp_path, "siso_random_csv")
+    m = tmp_path / "manifest.toml"
+    m.write_text(text)
+    with pytest.raises(DataFormatError, match=message):
+        import_manifest(m)
+
+
+def test_constant_and_nonfinite_channels(tmp_path):
+    _, paths, truth, _ = corpus_case(tmp_path, "siso_random_disp_npy")
+    data = np.load(paths[0])
+    m = tmp_path / "manifest.toml"
+    m.write_text(user_manifest(truth))
+    for col, value, message in [
+            (2, 0.0, r"column 3 \(disp\) is constant: no response recorded; map the output"),
+            (1, 1.0, r"column 2 \(force\) constant: no excitation in this record"),
+            (2, np.nan, r"column 3 \(disp\) has NaN/Inf at sample 0")]:
+        bad = data.copy()
+        bad[:, col] = value
+        np.save(paths[0], bad)
+        with pytest.raises(DataFormatError, match=message):
+            import_manifest(m)
+
+
+def test_fixed_point_time_column(tmp_path):
+    """``%.4f`` times at 1024 Hz are off the grid by up to 5e-5 s (5 % of a step) and are
+    uniform to their 4 decimal places."""
+    case, paths, truth, _ = corpus_case(tmp_path, "siso_random_csv_6digits")
+    data = np.loadtxt(paths[0], delimiter=",", skiprows=1)
+    t = np.arange(data.shape[0]) / 1024.0
+    rows = "\n".join(f"{a:.4f},{b:.9g},{c:.9g}" for a, b, c in zip(t, data[:, 1], data[:, 2]))
+    paths[0].write_text("t,force,accel\n" + rows + "\n")
+    m = tmp_path / "manifest.toml"
+    m.write_text(user_manifest(truth))
+    assert import_manifest(m)["fs_hz"] == 1024.0

@@ -172,9 +172,12 @@ def import_channels(man: Manifest, *,
         groups.setdefault(rec.q_rad or (), []).append((rec, u, y))
     if any(fs is None for fs, _ in rates):
         rec = next(r for fs, r in rates if fs is None)
+        if not man.time_column:
+            raise DataFormatError(f"{rec.path}: time_column = \"\" and no fs_hz in the manifest: "
+                                  "add fs_hz = <rate in Hz>")
         raise DataFormatError(f"{rec.path}: no time column {man.time_column!r} and no fs_hz in "
                               "the manifest: add fs_hz = <rate in Hz> (or map the time "
-                              f"column: columns = {{{man.time_column or 't'} = <index>}})")
+                              f"column: columns = {{{man.time_column} = <index>}})")
     fs0 = rates[0][0]
     for fs, rec in rates:
         if abs(fs - fs0) > 1e-6 * fs0:
