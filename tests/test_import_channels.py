@@ -323,3 +323,39 @@ def test_fixed_point_time_column(tmp_path):
     m = tmp_path / "manifest.toml"
     m.write_text(user_manifest(truth))
     assert import_manifest(m)["fs_hz"] == 1024.0
+
+
+def _mat73_cell(path, data, names, link=None):
+    """A MATLAB v7.3 file: matrix ``data`` and a cell array ``columns`` of its names (object
+    references into ``#refs#``, as MATLAB writes them)."""
+    with h5py.File(path, "w", userblock_size=512) as f:
+        ds = f.create_dataset("data", data=data.T)
+        ds.attrs["MATLAB_class"] = np.bytes_("double")
+        refs = f.create_group("#refs#")
+        cells = []
+        for i, nm in enumerate(names):
+            c = refs.create_dataset(f"c{i}", data=np.array([[ord(ch)] for ch in nm], np.uint16))
+            c.attrs["MATLAB_class"] = np.bytes_("char")
+            cells.append(c.ref)
+        col = f.create_dataset("columns", data=np.array([cells], dtype=h5py.ref_dtype).T)
+        col.attrs["MATLAB_class"] = np.bytes_("cell")
+        if link is not None:
+            f["extra"] = h5py.ExternalLink(link, "/data")
+    with open(path, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file".ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02IM")
+
+
+def test_mat73_cell_array_of_names_and_external_link(tmp_path):
+    rng = np.random.default_rng(1)
+    data = np.column_stack([np.arange(1000) / 1000.0, rng.normal(size=(1000, 2))])
+    _mat73_cell(tmp_path / "r.mat", data, ["time", "Fy", "ay"])
+    m = tmp_path / "manifest.toml"
+    m.write_text('time_column = "time"\n' + SISO
+                 + '[[record]]\nfile = "r.mat"\ncolumns = {force = "Fy", accel = "ay"}\n')
+    res = import_manifest(m)
+    assert res["fs_hz"] == 1000.0
+    np.testing.assert_array_equal(res["output"][0, 0, :, 0], data[:, 2])
+    _mat73_cell(tmp_path / "r.mat", data, ["time", "Fy", "ay"], link="other.h5")
+    with pytest.raises(DataFormatError, match=r"r\.mat: variable 'extra' is an external link; a "
+                       "record must hold its data"):
+        import_manifest(m)

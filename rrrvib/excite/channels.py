@@ -25,8 +25,8 @@ MIN_SAMPLES = 256
 
 
 def _have(table: Table) -> str:
-    names = list(table.names or []) + [k for k in table.variables if k and k not in
-                                        (table.names or [])]
+    names = list(table.names or []) + [k for k in table.variables
+                                        if k not in (table.names or [])]
     if not names and table.matrix is not None:
         return f"{table.matrix.shape[1]} unnamed columns"
     return ", ".join(names) or "none"
@@ -52,7 +52,7 @@ def _by_name(table: Table, name: str):
     if table.names is not None and name in table.names:
         j = table.names.index(name)
         return table.matrix[:, j], j, f"column {name!r}"
-    if name in table.variables and name:
+    if name in table.variables:
         return table.variables[name], None, f"variable {name!r}"
     return None
 

@@ -281,8 +281,10 @@ def _read_mat73(path: Path, limit_bytes: float) -> dict:
         for key in fh:
             link = fh.get(key, getlink=True)
             if not isinstance(link, h5py.HardLink):
-                raise DataFormatError(f"{path}: variable '{key}' is a {type(link).__name__}; "
-                                      "a record must hold its data")
+                kind = {"ExternalLink": "an external link", "SoftLink": "a soft link"}.get(
+                    type(link).__name__, "a link")
+                raise DataFormatError(f"{path}: variable '{key}' is {kind}; a record must hold "
+                                      "its data")
             item = fh.get(key)
             if not isinstance(item, h5py.Dataset) or key.startswith("#"):
                 continue  # structs, cell contents (#refs#), subsystem data
@@ -384,8 +386,10 @@ def read_table(path, *, matrix: str | None = None,
         if suffix == ".npy":
             _check_npy(path, limit_bytes)
             arr = np.load(path, allow_pickle=False)
-            return Table(path, matrix=arr if arr.ndim == 2 else None,
-                         variables={"": arr})
+            if not isinstance(arr, np.ndarray) or arr.ndim != 2:
+                raise DataFormatError(f"{path}: .npy record must be 2-D (samples x columns), "
+                                      f"got {getattr(arr, 'shape', type(arr).__name__)}")
+            return Table(path, matrix=arr)
         if suffix == ".npz":
             _check_npz(path, limit_bytes)
             with np.load(path, allow_pickle=False) as raw:
@@ -414,13 +418,7 @@ def named_columns(table: Table, columns: list[str] | None = None) -> dict[str, n
     a ``.npy`` array's or a headerless text file's columns, in file order).
     """
     path = table.path
-    if path.suffix.lower() == ".npy":
-        arr = table.variables[""]
-        if arr.ndim != 2:
-            raise DataFormatError(f"{path}: .npy record must be 2-D (samples x columns), got "
-                                  f"{arr.shape}")
-    if table.names is None and table.matrix is not None and not table.variables or \
-            path.suffix.lower() == ".npy":
+    if table.names is None and table.matrix is not None and not table.variables:
         width = table.matrix.shape[1]
         if (not isinstance(columns, list) or len(columns) != width
                 or not all(isinstance(c, str) for c in columns)):
