@@ -159,6 +159,18 @@ def _name(value, where: str, key: str = "name") -> str:
     return value
 
 
+def _named_tables(entries: list, path: Path, table: str, keys: set):
+    """``(where, name, entry)`` of each ``[[table]]`` entry: a table of known ``keys`` with a
+    ``name``; ``where`` starts its messages (``<manifest>: loop 'tip'``)."""
+    for i, entry in enumerate(entries):
+        where = f"{path}: {table} {i + 1}"
+        if not isinstance(entry, dict):
+            raise DataFormatError(f"{where}: must be a table ([[{table}]])")
+        _unknown_keys(entry, keys, where)
+        name = _name(entry.get("name"), where)
+        yield f"{path}: {table} {name!r}", name, entry
+
+
 def _channels(spec: dict, path: Path, table: str, kinds: dict) -> tuple:
     entries = spec.get(table)
     if entries is None or entries == []:
@@ -167,13 +179,7 @@ def _channels(spec: dict, path: Path, table: str, kinds: dict) -> tuple:
     if not isinstance(entries, list):
         raise DataFormatError(f"{path}: '{table}' must be [[{table}]] tables")
     out = []
-    for i, ch in enumerate(entries):
-        where = f"{path}: {table} {i + 1}"
-        if not isinstance(ch, dict):
-            raise DataFormatError(f"{where}: must be a table ([[{table}]])")
-        _unknown_keys(ch, _CHANNEL_KEYS, where)
-        name = _name(ch.get("name"), where)
-        where = f"{path}: {table} {name!r}"
+    for where, name, ch in _named_tables(entries, path, table, _CHANNEL_KEYS):
         kind = ch.get("kind")
         if kind not in kinds:
             raise DataFormatError(f"{where}: kind must be one of {', '.join(kinds)}, got "
@@ -201,13 +207,7 @@ def _loops(spec: dict, path: Path, inputs: tuple, outputs: tuple) -> tuple:
     in_names = [c.name for c in inputs]
     out_names = [c.name for c in outputs]
     loops, seen = [], set()
-    for i, lp in enumerate(entries):
-        where = f"{path}: loop {i + 1}"
-        if not isinstance(lp, dict):
-            raise DataFormatError(f"{where}: must be a table ([[loop]])")
-        _unknown_keys(lp, _LOOP_KEYS, where)
-        name = _name(lp.get("name"), where)
-        where = f"{path}: loop {name!r}"
+    for where, name, lp in _named_tables(entries, path, "loop", _LOOP_KEYS):
         if name in seen:
             raise DataFormatError(f"{where}: declared twice")
         seen.add(name)
