@@ -223,7 +223,7 @@ def main():
     \b
     Stages (each reads and writes HDF5):
       excite    run the force-injection experiments on the digital twin (eq. 10)
-      import    turn time series recorded on a real robot into an excitation dataset
+      import    turn time series recorded on a real machine into an excitation dataset
       identify  yulewalk filter, FRFs per axis and configuration, fitted models, uncertainty
       synth     H-infinity compensator by LMI synthesis (interior-point SDP), verified
       validate  closed-loop checks on the measured FRFs and time-domain experiments on the twin
@@ -256,8 +256,9 @@ def excite(config_path, output, seed, force):
 @common_options
 @stage_command("import")
 def import_(manifest, config_path, output, seed, force):
-    """Turn recorded time series (CSV with a header, .mat, .npy, .npz) listed in a TOML
-    MANIFEST into an excitation dataset; see docs/real-data.md for the manifest format."""
+    """Turn recorded time series (text with or without a header, .mat v5/v7.3, .npy, .npz)
+    listed in a TOML MANIFEST into an excitation dataset: declared inputs, outputs and loops of
+    any machine, or the RRR robot's axes; see docs/real-data.md for the manifest format."""
     from .config import load_config, parse_config, with_seed
     from .excite.stage import run_import
 

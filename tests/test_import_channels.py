@@ -359,3 +359,62 @@ def test_mat73_cell_array_of_names_and_external_link(tmp_path):
     with pytest.raises(DataFormatError, match=r"r\.mat: variable 'extra' is an external link; a "
                        "record must hold its data"):
         import_manifest(m)
+
+
+#: manifest lines a user may get wrong, appended to a valid manifest
+_MISTAKES = [
+    'fs_hz = 0', 'fs_hz = "x"', 'period_samples = 3', 'period_samples = 1.5',
+    'period_samples = -1', 'time_column = 3', 'time_column = ""',
+    '[[input]]\nname = "force"\nkind = "torque"', '[[input]]\nname = 3',
+    '[[output]]\nname = "x"\nkind = "sensor"\nunit = ""', 'input = 3', 'loop = []',
+    '[[loop]]\nname = "a"\ninput = "force"\noutput = "nope"', '[[record]]', '[[record]]\nfile = 3',
+    '[[record]]\nfile = "nothere.csv"', 'columns = {force = 0}', 'columns = {force = 1.5}',
+    'columns = {force = true}', 'columns = ["a", "a"]', 'columns = []', 'columns = 3',
+    'q_rad = [nan]', 'q_rad = "x"', 'q_rad = [1]', 'matrix = 3', 'matrix = "nope"',
+    'columns = {t = 99}', 'columns = {t = "force"}', 'columns = {force = "t"}', 'axis = "y"',
+    'bogus = 1', '[[output]]\nname = "t"\nkind = "velocity"']
+
+
+@pytest.fixture(scope="module")
+def small_corpus(tmp_path_factory):
+    d = tmp_path_factory.mktemp("corpus")
+    truths = {}
+    for name in ("siso_random_csv", "siso_multisine_txt", "mimo2x2_zippered_npz",
+                 "siso_random_disp_npy", "siso_multisine_mat5_matrix", "mimo2x8_hadamard_mat73"):
+        case_kw, write_kw = CASES[name]
+        if case_kw["excitation"] == "random":
+            case_kw = dict(case_kw, n_samples=4096)
+        write_case(make_case(name=name, **case_kw), d, **write_kw)
+        truths[name] = json.loads((d / f"{name}.truth.json").read_text())
+    return d, truths
+
+
+def test_manifest_mistakes_give_one_line_and_no_output(small_corpus):
+    """Valid manifests with lines appended, characters deleted or the text cut: each import
+    succeeds or fails with one line naming the problem, never an internal error."""
+    import random
+
+    d, truths = small_corpus
+    rng = random.Random(20261217)
+    refused = 0
+    for i in range(80):
+        text = user_manifest(truths[rng.choice(sorted(truths))])
+        for _ in range(rng.randint(1, 3)):
+            op = rng.random()
+            if op < 0.6:
+                text += rng.choice(_MISTAKES) + "\n"
+            elif op < 0.8:
+                k = rng.randrange(len(text))
+                text = text[:k] + text[k + 1:]
+            else:
+                text = text[:rng.randrange(len(text))]
+        m = d / "m.toml"
+        m.write_text(text)
+        out = d / f"o{i}.h5"
+        try:
+            run_import(m, "", 0, out)
+        except DataFormatError as exc:
+            refused += 1
+            assert str(exc).strip() and "\n" not in str(exc).strip(), str(exc)
+            assert not out.exists()
+    assert refused >= 40
