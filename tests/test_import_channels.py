@@ -145,9 +145,9 @@ def test_dropped_sample_in_an_exact_time_column(tmp_path):
     _drop_line(paths[0], 16002)
     m = tmp_path / "manifest.toml"
     m.write_text(user_manifest(truth))
-    with pytest.raises(DataFormatError, match=r"column 't' \(time\) steps 0\.002 s at sample 16000, "
-                       r"elsewhere 0\.001 s \(uniform to its 6 significant digits: ±0\.0002 s\); "
-                       r'set fs_hz = 1000 and time_column = ""'):
+    with pytest.raises(DataFormatError, match=r"column 't' \(time\) steps 0\.002 s at sample "
+                       r"16000, elsewhere 0\.001 s \(uniform to its 6 significant digits: "
+                       r'±0\.0002 s\); set fs_hz = 1000 and time_column = ""'):
         import_manifest(m)
 
 
@@ -418,3 +418,13 @@ def test_manifest_mistakes_give_one_line_and_no_output(small_corpus):
             assert str(exc).strip() and "\n" not in str(exc).strip(), str(exc)
             assert not out.exists()
     assert refused >= 40
+
+
+def test_records_together_within_the_budget(tmp_path):
+    _, _, truth, _ = corpus_case(tmp_path, "mimo2x8_hadamard_mat73")
+    m = tmp_path / "manifest.toml"
+    m.write_text(user_manifest(truth))
+    # each record: 16384 samples x 10 channels x 8 bytes, held twice: 2.6 MB
+    with pytest.raises(DataFormatError, match=r"the records up to record 2 need 0\.00524 GB, "
+                       r"limit 0\.004 GB \(memory_limit_gb\)"):
+        import_manifest(m, limit_bytes=0.004e9)

@@ -166,8 +166,14 @@ def import_channels(man: Manifest, *,
     path = man.path
     groups: dict[tuple, list] = {}
     rates = []
+    held = 0
     for rec in man.records:
         fs, u, y = _record(man, rec, limit_bytes)
+        held += 2 * (u.nbytes + y.nbytes)  # the records and their stacked copy
+        if held > limit_bytes:
+            raise DataFormatError(f"{path}: the records up to record {rec.index + 1} need "
+                                  f"{held / GB:.3g} GB, limit {limit_bytes / GB:g} GB "
+                                  f"({budget.KEY})")
         rates.append((fs if fs is not None else man.fs_hz, rec))
         groups.setdefault(rec.q_rad or (), []).append((rec, u, y))
     if any(fs is None for fs, _ in rates):

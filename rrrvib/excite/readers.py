@@ -51,6 +51,8 @@ _ZLIB_MAX_RATIO = 1100
 #: slack for small HDF5 datasets whose header outweighs their data [bytes]
 _HDF5_SLACK_BYTES = 1 << 20
 _COMMENT = ("#", "%")
+#: largest name in a v7.3 cell array of names [bytes]
+_MAX_NAME_BYTES = 1 << 16
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^[+-]?(nan|inf|infinity)$",
                      re.IGNORECASE)
 
@@ -70,6 +72,9 @@ class Table:
         The matrix's column names, when the file gives them.
     lines : numpy.ndarray or None
         Text files: the 1-based line number of each matrix row.
+
+    Text files also keep their numbers as printed (``_tokens``: the flat list and the row
+    width) for :meth:`precision`.
     """
 
     path: Path
@@ -77,7 +82,7 @@ class Table:
     matrix: np.ndarray | None = None
     names: list | None = None
     lines: np.ndarray | None = None
-    _tokens: list | None = field(default=None, repr=False)
+    _tokens: tuple | None = field(default=None, repr=False)
 
     def precision(self, column: int) -> tuple[int, int, bool] | None:
         """Text files: how matrix column ``column`` is printed: ``(significant digits,
@@ -300,6 +305,9 @@ def _read_mat73(path: Path, limit_bytes: float) -> dict:
                 names = []
                 for ref in np.asarray(item[()]).T.ravel():
                     cell = fh[ref]
+                    if not isinstance(cell, h5py.Dataset) or cell.nbytes > _MAX_NAME_BYTES:
+                        raise DataFormatError(f"{path}: variable '{key}' is not a cell array "
+                                              "of names")
                     names.append("".join(chr(c) for c in np.asarray(cell[()]).ravel()))
                 out[key] = np.array(names)
                 continue

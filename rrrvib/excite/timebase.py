@@ -1,15 +1,15 @@
 """The sampling rate of a record from its time column, judged against the column's precision.
 
 A time column printed with ``p`` significant digits (``%.6g``) or ``d`` decimal places
-(``%.4f``) holds each time to half a unit of its last printed place (:func:`rounding`); it is *uniform* when every
-step ``t[i] - t[i-1]`` equals the median step to within the rounding of its two ends and of
-the median, and every
-time lies on the uniform grid ``t[0] + i dt`` to within the rounding of ``t[0]``, ``t[i]`` and
-the estimate of ``dt``. A binary column (``.mat``, ``.npy``, ``.npz``) is held to a few units
-of its floating-point type's rounding.
+(``%.4f``) holds each time to half a unit of its last printed place (:func:`rounding`); it is
+*uniform* when every step ``t[i] - t[i-1]`` equals the median step to within the rounding of
+its two ends and of the median, and every time lies on the uniform grid ``t[0] + i dt`` to
+within the rounding of ``t[0]``, ``t[i]`` and the estimate of ``dt``. A binary column
+(``.mat``, ``.npy``, ``.npz``) is held to a few units of its floating-point type's rounding.
 
 The rate returned is the shortest decimal number within the precision the column gives for
-``1 / dt`` (1024 Hz, not 1024.0037 Hz, from a 6-digit column).
+``1 / dt`` (1024 Hz, not the 1023.9986 Hz of the mean step, from a 6-digit column of 20 000
+samples).
 """
 
 from __future__ import annotations
