@@ -19,7 +19,10 @@ from typing import Any, Callable, ClassVar
 
 from .errors import ConfigError
 
-__all__ = ["Options", "option", "KeySpec", "describe_range"]
+__all__ = ["Options", "option", "auto_option", "AUTO", "KeySpec", "describe_range"]
+
+#: the value of a key whose value follows from the data
+AUTO = "auto"
 
 _KINDS = ("bool", "int", "float", "str", "floats", "ints", "strs", "matrix", "custom")
 
@@ -70,8 +73,9 @@ class KeySpec:
         count = (f"{self.length}" if self.length is not None
                  else "a non-empty" if self.min_length else "a")
         if self.kind == "strs":
-            what = ("of " + ", ".join(repr(c) for c in self.choices)) if self.choices else "strings"
-            return f"a list of {'distinct ' if self.unique else ''}entries {what}" + (
+            what = ("entries of " + ", ".join(repr(c) for c in self.choices)) if self.choices \
+                else "strings"
+            return f"a list of {'distinct ' if self.unique else ''}{what}" + (
                 f" ({count} of them)" if self.length is not None else
                 "" if not self.min_length else " (at least one)")
         noun = "integers" if self.kind == "ints" else "finite numbers"
@@ -186,6 +190,25 @@ def option(default, *, kind: str | None = None, lo=None, hi=None, lo_open: bool 
     if isinstance(default, dict):
         return field(default_factory=lambda: dict(default), metadata={"spec": spec})
     return field(default=default, metadata={"spec": spec})
+
+
+def auto_option(default=AUTO, *, kind: str, **allows):
+    """A field for a key that takes ``"auto"`` (its value follows from the data; see the
+    consumer of the key) or a value of ``kind`` with what :func:`option` ``allows``."""
+    if kind in ("floats", "ints", "strs", "matrix") and "length" not in allows:
+        allows["any_length"] = True
+    inner = option(None, kind=kind, **allows).metadata["spec"]
+
+    def parse(value, where):
+        if value == AUTO:
+            return AUTO
+        try:
+            return inner.coerce(value, where)
+        except ConfigError:
+            raise ConfigError(f"{where} must be \"auto\" or {inner.allowed()}, "
+                              f"got {value!r}") from None
+
+    return option(default, kind="custom", parse=parse)
 
 
 def _plain(v):

@@ -16,6 +16,7 @@ import control as ct
 import scipy.signal as sps
 
 from ..errors import ConfigError
+from ..options import AUTO
 from ..analysis.closed_loop_modes import (CL_BAND_HZ, CL_DOMINANCE_MIN, closed_loop_modes,
                                           dominant_modes, min_dominant_zeta)
 from ..analysis.freqresp import freqresp_points
@@ -23,11 +24,13 @@ from ..analysis.grid import frequency_grid_hz
 from ..analysis.loop import closed_loop_poles
 from ..analysis.lti import count_unstable_poles, discretize_plant
 from ..analysis.margins import LoopMargins, loop_margins
+from ..analysis.measured import judge_measured
 from ..analysis.modes import mode_of
 from ..analysis.nyquist import nyquist_stable
 from ..nyquist_fractions import PLOT_TOP, TUSTIN_BOUND_TOP
 from ..specs import Specs
 from .genplant import mixed_sensitivity_plant
+from .auto import AUTO_KEYS, resolve_defaults
 from .hinf import hinfsyn
 from .options import SynthOptions
 from .plant_checks import SynthesisError
@@ -238,6 +241,8 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None 
     mode_hint_hz = Specs().mode_hz if mode_hint_hz is None else mode_hint_hz
     dt = 1.0 / float(fs_hz)
     G_nom = ct.ss(G_nom)
+    if any(getattr(opts, k) == AUTO for k in AUTO_KEYS):  # the twin's values
+        opts = resolve_defaults(opts, Specs().at_mode(mode_hint_hz), G_nom)[0]
     if not G_nom.isctime(strict=True):
         raise SynthesisError("ill_posed", "G_nom must be a continuous-time model")
     try:
@@ -266,7 +271,8 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None 
 
 def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
                        specs: Specs | None = None, *, solver: str | None = None, G_set=None,
-                       progress=None) -> DesignResult:
+                       progress=None, source: str = "twin", band_hz=None,
+                       measured=None) -> DesignResult:
     """Design, discretise and verify the vibration compensator.
 
     Parameters
@@ -290,6 +296,15 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
         Further plants (e.g. the per-configuration fits) checked like the perturbed plants.
     progress : callable, optional
         Called with a short message at each step.
+    source : {"twin", "import"}
+        Where the identification's data came from: how the ``"auto"`` options and
+        ``[specs] mode_hz = "auto"`` resolve (:func:`rrrvib.synth.auto.resolve_defaults`).
+    band_hz : (float, float), optional
+        The identification's lines [Hz] (where an ``"auto"`` mode of imported data is sought).
+    measured : sequence of (name, freq_hz, P, reliable), optional
+        Measured FRFs of the loop's plant; the loop on each is judged against ``specs``
+        (:func:`rrrvib.analysis.measured.judge_measured`): ``verification["measured"]`` holds
+        the rows and ``specs["measured_frf"]`` how many passed.
 
     Returns
     -------
@@ -313,6 +328,7 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
     say = progress or (lambda msg: None)
     opts = SynthOptions() if opts is None else opts
     specs = Specs() if specs is None else specs
+    opts, specs, basis = resolve_defaults(opts, specs, G_nom, source=source, band_hz=band_hz)
     solver = solver or opts.solver
     dt = 1.0 / float(fs_hz)
     say("building generalized plant")
@@ -340,8 +356,17 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
     K_impl = implemented_compensator(C_d, F_d)
 
     say("verifying")
-    result = _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts, specs, mode_hz, G_set, dt)
-    specs = result.pop("specs")
+    result = _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts, specs, mode_hz, G_set, dt,
+                     basis.cl_band_hz)
+    checks = result.pop("specs")
+    if measured is not None:
+        rows = _judge_measured(K_impl, measured, specs, mode_hz)
+        result["measured"] = rows
+        checks["measured_frf"] = {"value": sum(r["passed"] for r in rows), "limit": len(rows),
+                                  "ok": all(r["passed"] for r in rows)}
+    specs = checks
+    info = dict(info, design_basis=basis.as_dict(),
+                weights_resolved={k: getattr(opts, k) for k in AUTO_KEYS})
     out = DesignResult(C_d=C_d, C_c=C_c, K_impl=K_impl, F_d=F_d,
                        F_ba=tuple(np.atleast_1d(np.asarray(x, float)) for x in F_ba),
                        P_d=P_d, gamma=float(result.pop("gamma")),
@@ -360,8 +385,19 @@ def _prewarp_alpha(f_hz: float, dt: float) -> float:
     return w / np.tan(w * dt / 2.0)
 
 
+def _judge_measured(K_impl, measured, specs: Specs, mode_hz: float) -> list[dict]:
+    """One row per measured FRF (:func:`rrrvib.analysis.measured.judge_measured`)."""
+    n_ol = count_unstable_poles(K_impl)
+    rows = []
+    for name, freq_hz, P, reliable in measured:
+        row, _ = judge_measured(name, freq_hz, P, K_impl, specs, mode_ref_hz=mode_hz,
+                                reliable=reliable, n_open_loop_unstable=n_ol)
+        rows.append(row)
+    return rows
+
+
 def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, specs: Specs,
-            mode_hz, G_set, dt) -> dict:
+            mode_hz, G_set, dt, cl_band_hz=CL_BAND_HZ) -> dict:
     nominal = loop_checks(K_impl, P_d, mode_hz)
     if not nominal["stable"]:
         raise SynthesisError("verification", "discrete loop with the nominal plant is unstable "
@@ -417,8 +453,9 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
         mi = chk["margins"]
         perturbed.append(dict(desc, stable=chk["stable"], mode_freq_hz=fi, pm_deg=mi.pm_deg,
                               gm_db=mi.gm_db, s_mode_db=mi.s_at_db, s_max_db=mi.s_max_db,
-                              zeta_cl_min=min_dominant_zeta(closed_loop_modes(Pd, K_impl))))
-    rec["closed_loop_modes"] = cl = _closed_loop_record(P_d, K_impl, perturbed)
+                              zeta_cl_min=min_dominant_zeta(closed_loop_modes(
+                                  Pd, K_impl, band_hz=cl_band_hz))))
+    rec["closed_loop_modes"] = cl = _closed_loop_record(P_d, K_impl, perturbed, cl_band_hz)
 
     specs = {
         # |PM|: with several crossovers a negative PM is a margin against phase lead
@@ -438,16 +475,16 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
                 specs=specs)
 
 
-def _closed_loop_record(P_d, K_impl, perturbed) -> dict:
+def _closed_loop_record(P_d, K_impl, perturbed, band_hz=CL_BAND_HZ) -> dict:
     """The dominant closed-loop modes (force -> tip) of the nominal loop and the smallest
     damping ratio over the nominal and the set's models
     (:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`)."""
-    nominal = dominant_modes(closed_loop_modes(P_d, K_impl))
+    nominal = dominant_modes(closed_loop_modes(P_d, K_impl, band_hz=band_hz))
     nom_zeta = min_dominant_zeta(nominal)
     set_zeta = [p["zeta_cl_min"] for p in perturbed if "set_index" in p]
     zetas = np.array([nom_zeta, *set_zeta], float)
     # a loop without a dominant mode in the band has nothing to ring: NaN does not count
     min_zeta = float(np.nanmin(zetas)) if np.any(np.isfinite(zetas)) else float("inf")
-    return {"band_hz": list(CL_BAND_HZ), "dominance_min": CL_DOMINANCE_MIN,
+    return {"band_hz": list(band_hz), "dominance_min": CL_DOMINANCE_MIN,
             "nominal": [m.as_dict() for m in nominal], "nominal_min_zeta": nom_zeta,
             "set_min_zeta": set_zeta, "min_zeta": min_zeta}

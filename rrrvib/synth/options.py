@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from ..axes import AXES
 from ..errors import ConfigError
-from ..options import Options, option
+from ..options import AUTO, Options, auto_option, option
 from .hinf import SOLVERS
 
 #: bounds of the weights' levels [dB] and corner frequencies [Hz]
@@ -21,6 +20,10 @@ class SynthOptions(Options):
 
     Loop ``L = P C F``, ``u = -C F y``; weights ``W_p`` on ``S``, ``W_u`` on ``K S``,
     ``W_t = wt_scale W_m`` on ``T``. The first mode is found near ``[specs] mode_hz``.
+    Keys set to ``"auto"`` (the default of :data:`~rrrvib.synth.auto.AUTO_KEYS` and ``axes``)
+    follow from the identified plant (:func:`rrrvib.synth.auto.resolve_defaults`): the twin's
+    design values for the twin's data, values scaled with the mode and the plant's gain for
+    imported data.
     """
 
     TABLE: ClassVar[str] = "synth"
@@ -31,8 +34,9 @@ class SynthOptions(Options):
                              "spec_s_mode_db": "[specs] s_at_mode_max_db",
                              "spec_s_max_db": "[specs] s_max_db"}
 
-    #: the axes to compensate, one compensator each
-    axes: tuple = option(("y",), choices=AXES, unique=True, any_length=True)
+    #: the loops to compensate, one compensator each, by the identification's loop names
+    #: ("auto": "y" for the twin's data, every loop of imported data)
+    axes: tuple | str = auto_option(kind="strs", unique=True)
     #: "lmi" (LMIs, Scherer-Gahinet-Chilali) or "riccati" (slycot)
     solver: str = option("lmi", choices=SOLVERS)
     #: SDP solver of the LMIs: "ipm" (rrrvib.synth.sdp), "clarabel" (cvxpy + Clarabel),
@@ -53,26 +57,28 @@ class SynthOptions(Options):
     #: W_p centre: "nominal" model's first mode, or "set": the middle of the first modes of
     #: all configurations' fits
     wp_center: str = option("nominal", choices=("nominal", "set"))
-    #: W_u in the active band [dB re (m/s^2)/N]
-    wu_band_db: float = option(-5.0, lo=-DB_MAX, hi=DB_MAX)
-    #: W_u back to band level above this [Hz]
-    wu_low_hz: float = option(20.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
-    #: W_u at DC [dB]
-    wu_low_db: float = option(40.0, lo=-DB_MAX, hi=DB_MAX)
+    #: W_u in the active band [dB re (m/s^2)/N] (the twin's: -5)
+    wu_band_db: float | str = auto_option(kind="float", lo=-DB_MAX, hi=DB_MAX)
+    #: W_u back to band level above this [Hz] (the twin's: 20)
+    wu_low_hz: float | str = auto_option(kind="float", lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
+    #: W_u at DC [dB] (the twin's: 40)
+    wu_low_db: float | str = auto_option(kind="float", lo=-DB_MAX, hi=DB_MAX)
     wu_order_low: int = option(3, lo=0, hi=10)
-    #: W_u rises above this [Hz]
-    wu_high_hz: float = option(45.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
-    #: W_u at infinity [dB]
-    wu_high_db: float = option(30.0, lo=-DB_MAX, hi=DB_MAX)
+    #: W_u rises above this [Hz] (the twin's: 45)
+    wu_high_hz: float | str = auto_option(kind="float", lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
+    #: W_u at infinity [dB] (the twin's: 30)
+    wu_high_db: float | str = auto_option(kind="float", lo=-DB_MAX, hi=DB_MAX)
     wu_order_high: int = option(2, lo=0, hi=10)
     #: W_t = wt_scale * W_m in synthesis
     wt_scale: float = option(1.0, lo=0.0, hi=1e6)
     #: W_t: real zero/pole pairs of an upper bound of |W_m| (0: W_m as identified)
     wt_order: int = option(2, lo=0, hi=20)
-    #: weight of the force disturbance at the plant input [N]
-    force_gain: float = option(0.15, lo=0.0, hi=1e6)
+    #: weight of the force disturbance at the plant input [N] (the twin's: 0.15)
+    force_gain: float | str = auto_option(kind="float", lo=0.0, hi=1e6)
     #: weight of a sensor-noise input on the measurement (0: none)
     noise_gain: float = option(0.0, lo=0.0, hi=1e6)
+    #: accept a design whose loop fails a [specs] limit on a measured FRF (the verdict says so)
+    accept_failed_specs: bool = option(False)
     #: if > 0: the robust-stability check is also reported outside f1 (1 +- this)
     rs_exclude_rel: float = option(0.0, lo=0.0, hi=1.0, hi_open=True)
     #: 0: full order; else balanced truncation of C to this order

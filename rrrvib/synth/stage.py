@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import click
+import numpy as np
+
 from .. import __version__
 from ..errors import ConfigError, DataFormatError, RrrvibError
 from ..io.artifact import Artifact, root_attrs, write_artifact
@@ -16,6 +19,7 @@ from ..io.jsonsafe import json_safe
 from ..io.provenance import file_sha256, recorded_inputs
 from ..io.synth_file import is_verified, synth_tree
 from ..specs import Specs
+from .auto import design_loops
 from .options import SynthOptions
 
 STAGE = "synth"
@@ -30,43 +34,146 @@ def read_input(path) -> Artifact:
     return read_stage_input(STAGE, path)
 
 
+def source_of(ident) -> str:
+    """``"import"`` for an identification of imported data, else ``"twin"``."""
+    return "import" if str(getattr(ident, "source", "twin")) == "import" else "twin"
+
+
 def design_axes(ident: IdentResult, opts: SynthOptions, specs: Specs) -> dict:
-    """Design one compensator per configured axis from an identification."""
+    """Design one compensator per configured loop from an identification, each judged on the
+    loop's measured FRF of every configuration (``specs["measured_frf"]``)."""
     from .design import design_compensator
 
-    axes = opts.axes
+    source = source_of(ident)
     designs = {}
-    for axis in axes:
-        if axis not in ident.axes:
-            raise DataFormatError(f"{ident.path}: [synth] asks for axis {axis}, the "
-                                  f"identification has {list(ident.axes)}")
+    for axis in design_loops(opts, ident.axes, source):
         m = ident.models[axis]
+        measured = measured_frfs(ident, axis)
+        band = (float(np.min(ident.freq_hz)), float(np.max(ident.freq_hz))) \
+            if ident.freq_hz is not None and np.size(ident.freq_hz) else None
         try:
             designs[axis] = design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, opts,
-                                               specs, G_set=m.fits)
+                                               specs, G_set=m.fits, source=source,
+                                               band_hz=band, measured=measured)
         except ConfigError:
             raise
         except ValueError as exc:  # SynthesisError and numerical failures
             raise SynthStageError(f"axis {axis}: {str(exc).splitlines()[0]}") from None
         if not is_verified(designs[axis].verification):
             raise SynthStageError(f"axis {axis}: controller failed verification")
+        check_filter_passes_mode(ident.F_ba, ident.fs_hz, designs[axis].mode_freq_hz, axis)
     return designs
 
 
+#: the band-pass must pass the mode within this of its own peak [dB]
+FILTER_MODE_MIN_DB = -3.0
+
+
+def check_filter_passes_mode(F_ba, fs_hz: float, mode_hz: float, loop: str) -> None:
+    """Refuse a band-pass that attenuates the mode to attenuate by more than 3 dB below its
+    peak: the compensator would not see the vibration it is designed for."""
+    from scipy.signal import freqz
+
+    f = np.concatenate([[mode_hz], np.linspace(0.0, 0.5 * fs_hz, 2049)[1:-1]])
+    h = np.abs(freqz(*F_ba, worN=f, fs=fs_hz)[1])
+    rel_db = 20 * np.log10(max(h[0], 1e-300) / np.max(h))
+    if rel_db < FILTER_MODE_MIN_DB:
+        lo, hi = mode_hz * 10.0 / 28.0, mode_hz * 60.0 / 28.0
+        raise ConfigError(f"loop {loop}: the identification's band-pass is {rel_db:.0f} dB "
+                          f"below its peak at the {mode_hz:.1f} Hz mode; identify again with "
+                          f"[identify] bandpass_band_hz around it (e.g. [{lo:.0f}, {hi:.0f}])")
+
+
+def measured_frfs(ident, loop: str) -> list | None:
+    """``(name, freq_hz, P, reliable)`` of the loop's measured FRF in every configuration;
+    reliable lines have coherence >= :data:`COHERENCE_MIN` (all lines without coherence);
+    ``None`` when the identification holds no FRF."""
+    if ident.freq_hz is None or ident.H is None or not np.size(ident.freq_hz):
+        return None
+    f = np.asarray(ident.freq_hz, float)
+    n_cfg = int(np.shape(ident.H)[0])
+    coh = _loop_coherence(ident, loop)
+    out = []
+    for c in range(n_cfg):
+        P = np.asarray(ident.frf(c, loop), complex)
+        rel = np.isfinite(P) & (np.abs(P) > 0)
+        if coh is not None:
+            rel &= coh[c] >= COHERENCE_MIN
+        out.append((f"{loop}: config {c:02d}", f, P, rel))
+    return out
+
+
+#: measured lines with a lower coherence are not judged (the [validate] default)
+COHERENCE_MIN = 0.8
+
+
+def _loop_coherence(ident, loop: str):
+    """(n_cfg, n_lines) coherence of the loop's FRF, or ``None`` when not stored."""
+    coh = getattr(ident, "coherence", None)
+    if coh is None:
+        return None
+    i = list(ident.axes).index(loop)
+    if hasattr(ident, "loop_output"):
+        i_in, i_out = int(ident.loop_input[i]), int(ident.loop_output[i])
+    else:
+        from ..axes import AXIS_INDEX
+
+        i_in, i_out = i, AXIS_INDEX[loop]
+    return np.asarray(coh, float)[:, i_in, i_out]
+
+
+def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, list[str]]:
+    """Whether every loop passes ``specs`` on every measured FRF, and the lines that say so:
+    one per measured FRF, then the verdict (naming each failed check and configuration)."""
+    from ..analysis.measured import failed_checks
+
+    lines, failed = [], []
+    for axis, d in designs.items():
+        sp = _design_specs(specs, d)
+        for r in d.verification.get("measured") or []:
+            lines.append(f"{r['name']}: {'stable' if r['stable'] else 'UNSTABLE'}, "
+                         f"PM {r['pm_deg']:.1f} deg, |S| at {r['mode_hz']:.1f} Hz "
+                         f"{r['s_at_mode_db']:.1f} dB, max |S| {r['s_max_db']:.1f} dB"
+                         f"{'' if r['passed'] else '  FAIL'}")
+            if not r["passed"]:
+                failed.append(f"{r['name']}: {', '.join(failed_checks(r, sp))}")
+    if not failed:
+        lines.append("verdict: specs met on every measured FRF" if lines else
+                     "verdict: no measured FRF to judge the design on")
+        return True, lines
+    what = "; ".join(failed)
+    if accept:
+        lines.append(f"verdict: specs NOT met on the measured FRFs ({what}); accepted by "
+                     "[synth] accept_failed_specs = true")
+        return True, lines
+    lines.append(f"verdict: specs not met on the measured FRFs ({what})")
+    return False, lines
+
+
+def _design_specs(specs: Specs, design) -> Specs:
+    """``specs`` at the design's mode (an "auto" mode resolved)."""
+    return specs.at_mode(design.mode_freq_hz) if specs.mode_auto else specs
+
+
 def run_synth(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
-              exports: bool = True, plots: bool = True) -> Path:
+              exports: bool = True, plots: bool = True, echo=click.echo) -> Path:
     """Design, verify and write the compensators; export .mat / SOS JSON next to ``output``."""
     opts, specs = SynthOptions.from_config(cfg), Specs.from_config(cfg)
     check_output(output, force, [art.path])
     out = Path(output)
     fig_dir = out.parent / "figures"
-    axes = list(opts.axes)
+    ident = identification(art)
+    axes = list(design_loops(opts, ident.axes, source_of(ident)))
     check_by_products(_export_paths(out, axes) * exports + _plot_paths(fig_dir, axes) * plots,
                       force, [art.path])
     if plots:  # a figures path that cannot be a directory fails now, not after the design
         prepare_dir(fig_dir, "figures")
-    ident = identification(art)
     designs = design_axes(ident, opts, specs)
+    ok, lines = measured_verdict(designs, specs, opts.accept_failed_specs)
+    echo("\n".join(lines))
+    if not ok:  # a failing command writes nothing (docs/errors.md)
+        raise SynthStageError(lines[-1].removeprefix("verdict: ") + "; nothing written (set "
+                              "[synth] accept_failed_specs = true to keep the design)")
     path = write_artifact(output, STAGE, synth_tree(ident, designs), config_text=config_text,
                           seed=cfg["seed"], inputs={"identify": art}, force=force)
     # the verified design is written and complete; exports and figures are by-products

@@ -1,0 +1,186 @@
+"""The design's ``"auto"`` values from the identified plant: the mode to attenuate and the
+weights' corners and levels.
+
+The twin's design (``configs/default.toml``) is the reference: its weights were tuned on the
+twin's first mode (:data:`~rrrvib.specs.TWIN_MODE_HZ`, 28 Hz) and on the twin's plant gain
+(:data:`TWIN_GAIN`). For the twin's data ``"auto"`` is that design, value for value. For
+imported data the same design is carried over to the measured structure:
+
+- the mode: the dominant resonance in the identification's band (:func:`dominant_mode`);
+- frequencies (``wu_low_hz``, ``wu_high_hz``, the closed-loop damping band) scale with
+  ``mode / 28 Hz``;
+- levels (``wu_band_db``, ``wu_low_db``, ``wu_high_db``) rise by ``20 log10(g / g_twin)`` and
+  ``force_gain`` is divided by ``g / g_twin``, ``g`` the plant's gain around the mode
+  (:func:`plant_gain`): a plant ``c`` times stronger needs a ``c`` times weaker compensator for
+  the same loop, so every weighted output keeps its size;
+- relative quantities (``wp_*``, the perturbations, ``[specs]`` limits) stay as they are;
+- the sampling rate is the identification's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import control as ct
+
+from ..analysis.closed_loop_modes import CL_BAND_HZ
+from ..analysis.lti import s_plane_poles
+from ..options import AUTO
+from ..specs import TWIN_MODE_HZ, Specs
+from .options import SynthOptions
+
+__all__ = ["TWIN_DESIGN", "TWIN_GAIN", "AUTO_KEYS", "DesignBasis", "dominant_mode",
+           "plant_gain", "resolve_defaults", "design_loops"]
+
+#: the twin's values of the keys that follow the plant (configs/default.toml)
+TWIN_DESIGN = {"wu_band_db": -5.0, "wu_low_hz": 20.0, "wu_low_db": 40.0, "wu_high_hz": 45.0,
+               "wu_high_db": 30.0, "force_gain": 0.15}
+#: the keys of :data:`TWIN_DESIGN`: frequencies [Hz], levels [dB] and the force weight
+AUTO_KEYS = tuple(TWIN_DESIGN)
+_FREQ_KEYS = ("wu_low_hz", "wu_high_hz")
+_LEVEL_KEYS = ("wu_band_db", "wu_low_db", "wu_high_db")
+#: :func:`plant_gain` of the twin's nominal model for the y axis (2.36 (m/s^2)/N on the
+#: default run's identification)
+TWIN_GAIN = 2.36
+#: :func:`plant_gain` is the median of ``|G|`` over ``mode * (1/2 ... 2)``
+GAIN_BAND_REL = (0.5, 2.0)
+#: a resonance is a complex pole pair with at most this damping ratio
+ZETA_MAX = 0.3
+
+
+@dataclass(frozen=True)
+class DesignBasis:
+    """What the ``"auto"`` values were derived from, recorded with the design.
+
+    Attributes
+    ----------
+    source : str
+        ``"twin"`` or ``"import"``.
+    mode_hz : float
+        The mode to attenuate (the hint of :func:`rrrvib.analysis.modes.mode_of`) [Hz].
+    gain : float
+        :func:`plant_gain` of the nominal model at ``mode_hz``.
+    freq_ratio, gain_ratio : float
+        ``mode_hz / 28 Hz`` and ``gain / TWIN_GAIN`` (both 1 for the twin's data).
+    cl_band_hz : tuple of float
+        Band of the closed-loop damping check (the twin's 15-60 Hz, scaled).
+    auto : tuple of str
+        The keys that were ``"auto"``.
+    """
+
+    source: str
+    mode_hz: float
+    gain: float
+    freq_ratio: float
+    gain_ratio: float
+    cl_band_hz: tuple
+    auto: tuple
+
+    def as_dict(self) -> dict:
+        return {"source": self.source, "mode_hz": self.mode_hz, "gain": self.gain,
+                "freq_ratio": self.freq_ratio, "gain_ratio": self.gain_ratio,
+                "cl_band_hz": list(self.cl_band_hz), "auto": list(self.auto)}
+
+
+def dominant_mode(G, band_hz) -> float:
+    """Natural frequency [Hz] of the resonance of ``G`` with the highest peak in ``band_hz``.
+
+    Parameters
+    ----------
+    G : control LTI (SISO, continuous)
+    band_hz : (float, float)
+        Band the resonance must lie in (the identification's lines).
+
+    Returns
+    -------
+    float
+        ``|p| / (2 pi)`` of the complex pole ``p`` (damping ``<= ZETA_MAX``) in the band
+        maximising ``|G(j |p|)|``.
+
+    Raises
+    ------
+    ValueError
+        When ``G`` has no such pole pair in the band.
+    """
+    p = s_plane_poles(G)
+    wn = np.abs(p)
+    lo, hi = band_hz
+    keep = (p.imag > 0) & (-p.real <= ZETA_MAX * wn) & (wn >= 2 * np.pi * lo) & \
+        (wn <= 2 * np.pi * hi)
+    if not np.any(keep):
+        raise ValueError(f"no lightly damped resonance between {lo:g} and {hi:g} Hz")
+    w = wn[keep]
+    peaks = np.abs(np.asarray(G(1j * w)).reshape(-1))
+    return float(w[int(np.argmax(peaks))] / (2 * np.pi))
+
+
+def plant_gain(G, mode_hz: float) -> float:
+    """Median of ``|G(j 2 pi f)|`` on 201 log-spaced ``f`` over ``mode_hz * GAIN_BAND_REL``:
+    the plant's level around the mode, insensitive to the height of the resonance peak."""
+    f = mode_hz * np.geomspace(*GAIN_BAND_REL, 201)
+    return float(np.median(np.abs(np.asarray(G(2j * np.pi * f)).reshape(-1))))
+
+
+def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "twin",
+                     band_hz=None) -> tuple[SynthOptions, Specs, DesignBasis]:
+    """``opts`` and ``specs`` with every ``"auto"`` replaced (see the module docstring).
+
+    Parameters
+    ----------
+    opts, specs : SynthOptions, Specs
+    G_nom : control LTI
+        The loop's nominal model.
+    source : {"twin", "import"}
+        Where the identification's data came from.
+    band_hz : (float, float), optional
+        The identification's lines (where the dominant resonance is sought); default
+        0 to infinity.
+
+    Returns
+    -------
+    (SynthOptions, Specs, DesignBasis)
+        ``axes`` is left as it is (:func:`design_loops` resolves it).
+    """
+    auto = tuple(k for k in AUTO_KEYS if getattr(opts, k) == AUTO)
+    auto += ("[specs] mode_hz",) if specs.mode_auto else ()
+    twin = source != "import"
+    if twin or not specs.mode_auto:
+        mode = specs.mode_hz
+    else:
+        mode = dominant_mode(G_nom, band_hz or (0.0, np.inf))
+    gain = plant_gain(ct.ss(G_nom), mode)
+    fr, gr = (1.0, 1.0) if twin else (mode / TWIN_MODE_HZ, gain / TWIN_GAIN)
+    values = {}
+    for k in AUTO_KEYS:
+        if getattr(opts, k) != AUTO:
+            continue
+        v = TWIN_DESIGN[k]
+        if k in _FREQ_KEYS:
+            v = v * fr
+        elif k in _LEVEL_KEYS:
+            v = v + 20.0 * np.log10(gr)
+        else:
+            v = v / gr
+        values[k] = float(v)
+    cl_band = CL_BAND_HZ if twin else tuple(fr * b for b in CL_BAND_HZ)
+    basis = DesignBasis(source="twin" if twin else "import", mode_hz=float(mode),
+                        gain=gain, freq_ratio=float(fr), gain_ratio=float(gr),
+                        cl_band_hz=tuple(float(b) for b in cl_band), auto=auto)
+    return replace(opts, **values), specs.at_mode(mode), basis
+
+
+def design_loops(opts: SynthOptions, loops, source: str = "twin") -> tuple:
+    """The loops to design: ``[synth] axes``, or for ``"auto"`` the twin's ``y`` (twin data)
+    or every loop of the identification (imported data)."""
+    from ..errors import ConfigError
+
+    loops = tuple(loops)
+    if opts.axes == AUTO:
+        return ("y",) if source != "import" and "y" in loops else loops
+    unknown = [a for a in opts.axes if a not in loops]
+    if unknown:
+        raise ConfigError(f"[synth] axes: {', '.join(map(repr, unknown))} "
+                          f"{'is not a loop' if len(unknown) == 1 else 'are not loops'} of the "
+                          f"identification (its loops: {', '.join(loops)})")
+    return tuple(opts.axes)
