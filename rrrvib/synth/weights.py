@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import control as ct
-from scipy.optimize import minimize_scalar
 
 from ..ident.uncertainty import bounding_weight
 
@@ -135,7 +134,7 @@ def robustness_weight(W_m, scale: float = 1.0, order: int = 0,
     ``band_hz`` (``order`` real zero/pole pairs, fitted like the identified bound by
     :func:`rrrvib.ident.uncertainty.bounding_weight`, or ``W_m`` itself if it has at most
     ``order`` states; then raised by the largest shortfall on a four times denser grid, every
-    local maximum refined): every state of ``W_t`` is a state of the
+    the largest local maxima refined): every state of ``W_t`` is a state of the
     generalized plant and of the full-order compensator. ``tustin = (alpha, dt)``: the weight
     will be discretised by ``s = alpha (z - 1) / (z + 1)``; it is then fitted where each
     frequency of ``band_hz`` lands, so that the discrete weight bounds ``|W_m|`` on the discrete
@@ -175,17 +174,59 @@ def _upper_bound(W_m, order: int, band_hz, tustin):
         f = grid(2000)
         W = bounding_weight(warped(f), np.abs(W_m(2j * np.pi * f)), order=order, n_peaks=0)
 
-    def shortfall(f):
-        return np.abs(W_m(2j * np.pi * f)) / np.abs(W(2j * np.pi * warped(f)))
+    num_m, den_m = (np.asarray(x[0][0], float) for x in (W_m.num, W_m.den))
+    Wt = ct.tf(W)
+    num_w, den_w = (np.asarray(x[0][0], float) for x in (Wt.num, Wt.den))
 
-    # every local maximum of the shortfall on a denser grid, refined between its neighbours
-    # (two points on either side: a corner may sit next to a grid point)
+    def shortfall(f):
+        """``|W_m(j w)| / |W(j w')|`` at ``f`` (``w'`` warped), by ``numpy.polyval``."""
+        f = np.asarray(f, float)
+        s_m, s_w = 2j * np.pi * f, 2j * np.pi * warped(f)
+        return (np.abs(np.polyval(num_m, s_m) / np.polyval(den_m, s_m))
+                / np.abs(np.polyval(num_w, s_w) / np.polyval(den_w, s_w)))
+
+    # local maxima of the shortfall on a denser grid; the few that may hold the global
+    # maximum are refined between their neighbours (two points on either side: a corner
+    # may sit next to a grid point)
     f4 = grid(8000)
     r = shortfall(f4)
     worst = float(np.max(r))
-    for k in np.flatnonzero((r >= np.roll(r, 1)) & (r >= np.roll(r, -1))):
+    peaks = np.flatnonzero((r >= np.roll(r, 1)) & (r >= np.roll(r, -1)))
+    for k in _candidates(peaks, r):
         a, b = f4[max(k - 2, 0)], f4[min(k + 2, f4.size - 1)]
-        res = minimize_scalar(lambda x: -float(shortfall(np.array([x]))[0]), bounds=(a, b),
-                              method="bounded", options={"xatol": 1e-10 * b})
-        worst = max(worst, -float(res.fun))
+        worst = max(worst, _refine_max(shortfall, a, b))
     return W * max(1.0, worst)
+
+
+#: local maxima refined by :func:`_upper_bound`: at least the largest ones on the grid
+REFINE_MAX_COUNT = 8
+
+
+def _candidates(peaks, r):
+    """Indices of the local maxima ``peaks`` of ``r`` worth refining: the
+    :data:`REFINE_MAX_COUNT` largest, and every other one whose value plus its rise over the
+    lowest of its two neighbours on either side (what refining between them can add on a grid
+    that resolves the curve) exceeds ``max(r)``."""
+    order = peaks[np.argsort(r[peaks])[::-1]]
+    n = r.size
+    low = np.min([r[np.clip(order + d, 0, n - 1)] for d in (-2, -1, 1, 2)], axis=0)
+    reach = r[order] + (r[order] - low)
+    rest = order[REFINE_MAX_COUNT:]
+    return np.concatenate([order[:REFINE_MAX_COUNT],
+                           rest[reach[REFINE_MAX_COUNT:] > np.max(r)]])
+
+
+def _refine_max(fun, a: float, b: float, n: int = 33, rounds: int = 12) -> float:
+    """Maximum of the vectorised ``fun`` on ``[a, b]``: ``n`` points, then ``rounds`` times
+    the two intervals around the best point sampled again (the bracket shrinks ``(n - 1) / 2``
+    times per round, to about ``1e-10 b`` after 12 rounds of 33 points)."""
+    best = -np.inf
+    for _ in range(rounds):
+        x = np.linspace(a, b, n)
+        y = fun(x)
+        k = int(np.argmax(y))
+        best = max(best, float(y[k]))
+        a, b = x[max(k - 1, 0)], x[min(k + 1, n - 1)]
+        if b - a <= 1e-10 * b:
+            break
+    return best
