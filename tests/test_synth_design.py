@@ -6,6 +6,7 @@ import pytest
 
 from rrrvib.analysis import discretize_plant, mode_of
 from rrrvib.synth.design import design_compensator, perturb_mode
+from rrrvib.synth.auto import resolve_defaults
 from rrrvib.synth.options import SynthOptions
 from rrrvib.synth.genplant import mixed_sensitivity_plant
 from rrrvib.synth.reduce import balanced_truncation, hankel_singular_values
@@ -127,7 +128,10 @@ def test_perturb_mode_moves_only_the_mode():
 
 def test_config_rejects_unknown_keys_and_fills_defaults():
     opts = SynthOptions.from_table({"wp_s_peak_db": -18.0})
-    assert opts.wp_s_peak_db == -18.0 and opts.wu_low_hz == SynthOptions().wu_low_hz == 20.0
+    assert opts.wp_s_peak_db == -18.0 and opts.wu_low_hz == SynthOptions().wu_low_hz == "auto"
+    # "auto" on the twin's data: the twin's value
+    resolved, _, _ = resolve_defaults(opts, Specs(), tip_plant())
+    assert resolved.wu_low_hz == 20.0 and resolved.wp_s_peak_db == -18.0
     with pytest.raises(ConfigError, match=r"\[synth\] wp_s_peek_db: unknown key \(did you "
                                           r"mean wp_s_peak_db\?\)"):
         SynthOptions.from_table({"wp_s_peek_db": -18.0})
