@@ -151,7 +151,8 @@ def test_cli_exits_1_when_the_measured_frf_is_destabilised(tmp_path):
     assert len(err) == 1 and err[0].startswith("rrrvib synth: error: ")
     assert "y: config 01: unstable (Nyquist)" in err[0] and "config 00" not in err[0]
     assert "nothing written" in err[0] and "accept_failed_specs" in err[0]
-    assert "y: config 00: stable" in r.stdout and "y: config 01: UNSTABLE" in r.stdout
+    assert "y: 2 measured FRFs: 1 stable" in r.stdout
+    assert "  FAILED y: config 01: unstable (Nyquist)" in r.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     cfg = tmp_path / "accept.toml"
     cfg.write_text(ANALYTIC_SYNTH_CONFIG + "accept_failed_specs = true\n")

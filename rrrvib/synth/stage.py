@@ -124,19 +124,26 @@ def _loop_coherence(ident, loop: str):
 
 def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, list[str]]:
     """Whether every loop passes ``specs`` on every measured FRF, and the lines that say so:
-    one per measured FRF, then the verdict (naming each failed check and configuration)."""
+    per loop the worst figures over its FRFs, one line per failed FRF, then the verdict
+    (naming each failed check and configuration)."""
     from ..analysis.measured import failed_checks
 
     lines, failed = [], []
     for axis, d in designs.items():
+        rows = d.verification.get("measured") or []
+        if not rows:
+            continue
         sp = _design_specs(specs, d)
-        for r in d.verification.get("measured") or []:
-            lines.append(f"{r['name']}: {'stable' if r['stable'] else 'UNSTABLE'}, "
-                         f"PM {r['pm_deg']:.1f} deg, |S| at {r['mode_hz']:.1f} Hz "
-                         f"{r['s_at_mode_db']:.1f} dB, max |S| {r['s_max_db']:.1f} dB"
-                         f"{'' if r['passed'] else '  FAIL'}")
+        n_stable = sum(bool(r["stable"]) for r in rows)
+        lines.append(f"{axis}: {len(rows)} measured FRF{'s' * (len(rows) > 1)}: "
+                     f"{n_stable} stable, PM >= {min(r['pm_deg'] for r in rows):.1f} deg, "
+                     f"|S| at the mode <= {max(r['s_at_mode_db'] for r in rows):.1f} dB, "
+                     f"max |S| <= {max(r['s_max_db'] for r in rows):.1f} dB")
+        for r in rows:
             if not r["passed"]:
-                failed.append(f"{r['name']}: {', '.join(failed_checks(r, sp))}")
+                what = f"{r['name']}: {', '.join(failed_checks(r, sp))}"
+                lines.append(f"  FAILED {what}")
+                failed.append(what)
     if not failed:
         lines.append("verdict: specs met on every measured FRF" if lines else
                      "verdict: no measured FRF to judge the design on")
