@@ -1,5 +1,6 @@
 """Synth with every default on the test machines of tests/test_synth_machines.py: per plant
-gamma, the loop on the measured FRF (PM, |S| at the mode, max |S|) and the design's seconds.
+gamma, the loop on the measured FRF (PM, |S| at the mode, max |S|) and the design's seconds
+(wall and CPU: the CPU time is what a loaded machine changes least).
 
 ``python bench/bench_synth_machines.py [lmi|riccati]``
 """
@@ -23,14 +24,14 @@ def main(solver: str = "lmi") -> None:
 
     for name, (model, fs, _mode, unit) in MACHINES.items():
         ident = modal_identification(modal_tf(model), fs, unit=unit)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         d = design_axes(ident, SynthOptions(solver=solver), Specs())["tip"]
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         r = d.verification["measured"][0]
         print(f"{name}: mode {d.mode_freq_hz:.1f} Hz, gamma {d.gamma:.3f}, PM on data "
               f"{r['pm_deg']:.1f} deg, |S(mode)| {r['s_at_mode_db']:.1f} dB, max |S| "
               f"{r['s_max_db']:.1f} dB, {'stable' if r['stable'] else 'UNSTABLE'}, "
-              f"synth {dt:.2f} s ({solver})")
+              f"synth {dt:.2f} s wall, {dc:.2f} s CPU ({solver})")
 
 
 if __name__ == "__main__":
