@@ -213,7 +213,8 @@ def run_synth(identification, config=None, output=None, *, force: bool = False,
 
     return _run("synth", identification, config, output,
                 lambda art, cfg, text, out: run_synth(art, cfg, text, out, force=force,
-                                                      exports=exports, plots=figures))
+                                                      exports=exports, plots=figures,
+                                                      echo=lambda _text: None))
 
 
 def run_validate(design, config=None, output=None, *, force: bool = False, report: bool = False,

@@ -15,7 +15,8 @@ from rrrvib.analysis.loop import closed_loop_poles
 from rrrvib.analysis.lti import discretize_plant
 from rrrvib.errors import ConfigError
 from rrrvib.specs import Specs
-from rrrvib.synth.auto import TWIN_DESIGN, design_loops, dominant_mode, plant_gain
+from rrrvib.synth.auto import (TWIN_DESIGN, design_loops, dominant_mode, plant_gain,
+                               resolve_defaults)
 from rrrvib.synth.options import SynthOptions
 from rrrvib.synth.stage import design_axes, measured_verdict
 from machines import modal_identification, modal_model, modal_tf
@@ -106,6 +107,9 @@ def test_dominant_mode_is_the_highest_peak_in_the_band():
     assert dominant_mode(G, (1.0, 400.0)) == pytest.approx(50.0, rel=1e-9)
     with pytest.raises(ValueError, match="no lightly damped resonance between 400 and 500 Hz"):
         dominant_mode(G, (400.0, 500.0))
+    with pytest.raises(ValueError, match=r"^the nominal model has no lightly damped resonance "
+                                         r"between 400 and 500 Hz: set \[specs\] mode_hz"):
+        resolve_defaults(SynthOptions(), Specs(), G, source="import", band_hz=(400.0, 500.0))
 
 
 def test_axes_default_and_unknown_loop():
@@ -119,7 +123,6 @@ def test_axes_default_and_unknown_loop():
 
 def test_twin_auto_is_the_twin_design():
     from plants import tip_plant
-    from rrrvib.synth.auto import resolve_defaults
 
     opts, specs, basis = resolve_defaults(SynthOptions(), Specs(), tip_plant())
     assert {k: getattr(opts, k) for k in TWIN_DESIGN} == TWIN_DESIGN
@@ -160,3 +163,20 @@ def test_cli_exits_1_when_the_measured_frf_is_destabilised(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "accepted by [synth] accept_failed_specs = true" in r.stdout
     assert (tmp_path / "synth.h5").is_file()
+
+
+def test_band_pass_that_misses_the_mode_is_refused_with_the_key_named():
+    from plants import bandpass_ba
+    from rrrvib.synth.stage import check_filter_passes_mode
+    from scipy.signal import freqz
+
+    F = bandpass_ba(1000.0)                       # 10-60 Hz
+    check_filter_passes_mode(F, 1000.0, 28.0, "y")
+    rel_db = 20 * np.log10(abs(freqz(*F, worN=[120.0], fs=1000.0)[1][0])
+                           / np.max(np.abs(freqz(*F, worN=4096, fs=1000.0)[1])))
+    assert rel_db < -3.0                          # the oracle: the filter's own response
+    with pytest.raises(ConfigError, match=r"^loop tip: the identification's band-pass is -\d+ dB "
+                                          r"below its peak at the 120.0 Hz mode; identify "
+                                          r"again with \[identify\] bandpass_band_hz around it "
+                                          r"\(e.g. \[43, 257\]\)$"):
+        check_filter_passes_mode(F, 1000.0, 120.0, "tip")

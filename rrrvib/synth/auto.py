@@ -26,6 +26,7 @@ import control as ct
 
 from ..analysis.closed_loop_modes import CL_BAND_HZ
 from ..analysis.lti import s_plane_poles
+from ..analysis.modes import mode_of
 from ..options import AUTO
 from ..specs import TWIN_MODE_HZ, Specs
 from .options import SynthOptions
@@ -145,10 +146,16 @@ def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "
     auto = tuple(k for k in AUTO_KEYS if getattr(opts, k) == AUTO)
     auto += ("[specs] mode_hz",) if specs.mode_auto else ()
     twin = source != "import"
-    if twin or not specs.mode_auto:
+    if twin:
         mode = specs.mode_hz
-    else:
-        mode = dominant_mode(G_nom, band_hz or (0.0, np.inf))
+    elif specs.mode_auto:
+        try:
+            mode = dominant_mode(G_nom, band_hz or (0.0, np.inf))
+        except ValueError as exc:
+            raise ValueError(f"the nominal model has {exc}: set [specs] mode_hz to the mode "
+                             "to attenuate") from None
+    else:  # the pole pair the hint picks
+        mode = mode_of(G_nom, specs.mode_hz)[0]
     gain = plant_gain(ct.ss(G_nom), mode)
     fr, gr = (1.0, 1.0) if twin else (mode / TWIN_MODE_HZ, gain / TWIN_GAIN)
     values = {}

@@ -80,13 +80,16 @@ class DesignResult:
         Acceptance checks: name -> ``{"value", "limit", "ok"}``.
     verification : dict
         Independent check of the controller on the generalized plant and of the discrete loop
-        (closed-loop poles, Nyquist).
+        (closed-loop poles, Nyquist); ``measured``: one row per measured FRF given to
+        :func:`design_compensator` (:func:`rrrvib.analysis.measured.judge_measured`).
     mode_freq_hz : float
         First modal frequency of ``G_nom`` [Hz].
     solver : str
     wall_time_s : float
     info : dict
-        Solver information (``gamma_opt``, ...), the full order before reduction.
+        Solver information (``gamma_opt``, ...), the full order before reduction,
+        ``design_basis`` and ``weights_resolved`` (what the ``"auto"`` options became,
+        :func:`rrrvib.synth.auto.resolve_defaults`).
     """
 
     C_d: ct.StateSpace
