@@ -3,10 +3,6 @@ is judged on the measured FRFs; a design the measurements destabilise is refused
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import control as ct
 import pytest
@@ -20,8 +16,6 @@ from rrrvib.synth.auto import (TWIN_DESIGN, design_loops, dominant_mode, plant_g
 from rrrvib.synth.options import SynthOptions
 from rrrvib.synth.stage import design_axes, measured_verdict
 from machines import modal_identification, modal_model, modal_tf
-
-ROOT = Path(__file__).resolve().parents[1]
 
 #: name -> (modal model, sampling rate [Hz], the dominant mode [Hz], the loop's unit)
 MACHINES = {
@@ -129,11 +123,11 @@ def test_twin_auto_is_the_twin_design():
     assert specs.mode_hz == 28.0 and basis.freq_ratio == 1.0 and basis.gain_ratio == 1.0
 
 
-def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "rrrvib.cli", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600,
-                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
-                               "OPENBLAS_NUM_THREADS": "1"})
+def _cli(*args):
+    from click.testing import CliRunner
+    from rrrvib.cli import main
+
+    return CliRunner().invoke(main, [str(a) for a in args])
 
 
 def test_cli_exits_1_when_the_measured_frf_is_destabilised(tmp_path):
@@ -148,8 +142,8 @@ def test_cli_exits_1_when_the_measured_frf_is_destabilised(tmp_path):
     ident = write_artifact(tmp_path / "ident.h5", "identify", tree,
                            config_text=ANALYTIC_SYNTH_CONFIG, seed=7)
     before = sorted(p.name for p in tmp_path.iterdir())
-    r = _cli("synth", str(ident), "-o", "synth.h5", cwd=tmp_path)
-    assert r.returncode == 1, r.stderr
+    r = _cli("synth", ident, "-o", tmp_path / "synth.h5")
+    assert r.exit_code == 1, r.output
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("rrrvib synth: error: ")
     assert "y: config 01: unstable (Nyquist)" in err[0] and "config 00" not in err[0]
@@ -159,8 +153,8 @@ def test_cli_exits_1_when_the_measured_frf_is_destabilised(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     cfg = tmp_path / "accept.toml"
     cfg.write_text(ANALYTIC_SYNTH_CONFIG + "accept_failed_specs = true\n")
-    r = _cli("synth", str(ident), "-c", str(cfg), "-o", "synth.h5", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
+    r = _cli("synth", ident, "-c", cfg, "-o", tmp_path / "synth.h5")
+    assert r.exit_code == 0, r.output
     assert "accepted by [synth] accept_failed_specs = true" in r.stdout
     assert (tmp_path / "synth.h5").is_file()
 
