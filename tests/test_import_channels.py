@@ -16,36 +16,11 @@ from rrrvib.excite.importer import import_manifest
 from rrrvib.excite.stage import run_import
 from rrrvib.io.excite_file import read_excite
 from rrrvib.io.provenance import recorded_inputs
-from rrrvib.testing.corpus import CASES, make_case, write_case
+from rrrvib.testing.corpus import CASES, make_case, manifest_text, write_case
 
 TEXT = ("txt", "csv", "tsv", "asc")
 #: %.9g keeps every value to half a unit of its 9th significant digit
 NINE_DIGITS = 5.000001e-9
-
-
-def user_manifest(truth: dict, *, q_rad=None) -> str:
-    """The manifest a user writes for a corpus case from what they know of their experiment:
-    the channels with kind and unit, the loops, the period, the column names where the file
-    has none, the rate where it has no time column."""
-    lines = [] if truth["time_column"] else [f"fs_hz = {truth['fs_hz']}"]
-    if truth["period_samples"]:
-        lines.append(f"period_samples = {truth['period_samples']}")
-    for side in ("input", "output"):
-        for ch in truth[side + "s"]:
-            lines += [f"[[{side}]]", f'name = "{ch["name"]}"', f'kind = "{ch["kind"]}"',
-                      f'unit = "{ch["unit"]}"']
-    ins, outs = truth["inputs"], truth["outputs"]
-    if len(ins) > 1 or len(outs) > 1:
-        for i, ch in enumerate(ins):
-            lines += ["[[loop]]", f'name = "loop{i + 1}"', f'input = "{ch["name"]}"',
-                      f'output = "{outs[i % len(outs)]["name"]}"']
-    for f in truth["files"]:
-        lines += ["[[record]]", f'file = "{f}"']
-        if truth["format"] in ("txt", "asc", "npy"):  # no header, no variable names
-            lines.append("columns = " + json.dumps(truth["columns"]))
-        if q_rad is not None:
-            lines.append(f"q_rad = {q_rad}")
-    return "\n".join(lines) + "\n"
 
 
 def corpus_case(tmp_path, name):
@@ -60,7 +35,7 @@ def corpus_case(tmp_path, name):
 def test_corpus_case_imported_as_written(tmp_path, name):
     case, paths, truth, write_kw = corpus_case(tmp_path, name)
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     out = tmp_path / "excite.h5"
     run_import(m, "", 0, out)
     art = read_excite(out)
@@ -99,7 +74,7 @@ def test_six_digit_time_column_is_uniform_to_its_rounding(tmp_path):
     # printed with 6 digits, the steps vary by 5 % (1e-4 s at 19 s against 0.98 ms)
     assert np.ptp(step) > 0.05 * np.mean(step)
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     res = import_manifest(m)
     assert res["fs_hz"] == 1024.0
 
@@ -113,7 +88,7 @@ def test_non_uniform_time_column_names_the_sample(tmp_path):
     _, paths, truth, _ = corpus_case(tmp_path, "siso_random_csv_6digits")
     _drop_line(paths[0], 7002)  # header on line 1: sample 7000 is line 7002
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     with pytest.raises(DataFormatError) as exc:
         import_manifest(m)
     msg = str(exc.value)
@@ -121,7 +96,7 @@ def test_non_uniform_time_column_names_the_sample(tmp_path):
                      r"sample 7000, elsewhere 0\.00098 s", msg), msg
     assert 'set fs_hz = 1024 and time_column = ""' in msg
     # what the message says to do works
-    m.write_text('fs_hz = 1024\ntime_column = ""\n' + user_manifest(truth))
+    m.write_text('fs_hz = 1024\ntime_column = ""\n' + manifest_text(truth))
     assert import_manifest(m)["fs_hz"] == 1024.0
 
 
@@ -132,7 +107,7 @@ def test_jitter_beyond_nine_digits_is_refused(tmp_path):
     data[5000:, 0] += 1e-6          # a 1 µs slip, 1/1000 of a step, far above 9 digits
     np.savetxt(paths[0], data, delimiter=",", fmt="%.9g", header="t,force,accel", comments="")
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     with pytest.raises(DataFormatError, match=r"steps 0\.0009775\d+ s at sample 5000, elsewhere "
                        r"0\.0009765\d+ s \(uniform to its 9 significant digits"):
         import_manifest(m)
@@ -144,7 +119,7 @@ def test_dropped_sample_in_an_exact_time_column(tmp_path):
     _, paths, truth, _ = corpus_case(tmp_path, "siso_random_csv")
     _drop_line(paths[0], 16002)
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     with pytest.raises(DataFormatError, match=r"column 't' \(time\) steps 0\.002 s at sample "
                        r"16000, elsewhere 0\.001 s \(uniform to its 6 significant digits: "
                        r'±0\.0002 s\); set fs_hz = 1000 and time_column = ""'):
@@ -154,7 +129,7 @@ def test_dropped_sample_in_an_exact_time_column(tmp_path):
 def test_configurations_and_experiments(tmp_path):
     """Records with the same q_rad are one configuration's experiments, in manifest order."""
     case, paths, truth, _ = corpus_case(tmp_path, "mimo2x8_hadamard_mat73")
-    body = user_manifest(truth, q_rad=[0.1])
+    body = manifest_text(truth, q_rad=[0.1])
     records = body[body.index("[[record]]"):]
     m = tmp_path / "manifest.toml"
     m.write_text(body + records.replace("q_rad = [0.1]", "q_rad = [0.2]")
@@ -171,7 +146,7 @@ def test_columns_by_index_and_by_header_name(tmp_path):
     case, paths, truth, _ = corpus_case(tmp_path, "siso_random_csv")
     text = paths[0].read_text().replace("t,force,accel", "time [s],Fy [N],ay [m/s2]", 1)
     paths[0].write_text(text)
-    base = user_manifest(truth).replace('unit = "m/s^2"', 'unit = "m/s²"')
+    base = manifest_text(truth).replace('unit = "m/s^2"', 'unit = "m/s²"')
     m = tmp_path / "manifest.toml"
     m.write_text('time_column = "time [s]"\n' + base
                  + 'columns = {force = "Fy [N]", accel = 3}\n')
@@ -227,11 +202,11 @@ def test_messages_name_the_key_or_column(tmp_path, out, kind, loop, columns, mes
 def test_headerless_columns_must_be_named(tmp_path):
     _, _, truth, _ = corpus_case(tmp_path, "siso_multisine_txt")
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth).replace('columns = ["force", "accel"]\n', ""))
+    m.write_text(manifest_text(truth).replace('columns = ["force", "accel"]\n', ""))
     with pytest.raises(DataFormatError, match=r"the file's 2 columns have no names; name them "
                        r"in file order with columns = \[\.\.\.\] or map 'force'"):
         import_manifest(m)
-    m.write_text(user_manifest(truth).replace('columns = ["force", "accel"]',
+    m.write_text(manifest_text(truth).replace('columns = ["force", "accel"]',
                                               "columns = {force = 1, accel = 2}"))
     assert import_manifest(m)["input"].shape == (1, 1, 8192, 1)
 
@@ -300,7 +275,7 @@ def test_constant_and_nonfinite_channels(tmp_path):
     _, paths, truth, _ = corpus_case(tmp_path, "siso_random_disp_npy")
     data = np.load(paths[0])
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     for col, value, message in [
             (2, 0.0, r"column 3 \(disp\) is constant: no response recorded; map the output"),
             (1, 1.0, r"column 2 \(force\) constant: no excitation in this record"),
@@ -321,7 +296,7 @@ def test_fixed_point_time_column(tmp_path):
     rows = "\n".join(f"{a:.4f},{b:.9g},{c:.9g}" for a, b, c in zip(t, data[:, 1], data[:, 2]))
     paths[0].write_text("t,force,accel\n" + rows + "\n")
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     assert import_manifest(m)["fs_hz"] == 1024.0
 
 
@@ -398,7 +373,7 @@ def test_manifest_mistakes_give_one_line_and_no_output(small_corpus):
     rng = random.Random(20261217)
     refused = 0
     for i in range(80):
-        text = user_manifest(truths[rng.choice(sorted(truths))])
+        text = manifest_text(truths[rng.choice(sorted(truths))])
         for _ in range(rng.randint(1, 3)):
             op = rng.random()
             if op < 0.6:
@@ -423,7 +398,7 @@ def test_manifest_mistakes_give_one_line_and_no_output(small_corpus):
 def test_records_together_within_the_budget(tmp_path):
     _, _, truth, _ = corpus_case(tmp_path, "mimo2x8_hadamard_mat73")
     m = tmp_path / "manifest.toml"
-    m.write_text(user_manifest(truth))
+    m.write_text(manifest_text(truth))
     # each record: 16384 samples x 10 channels x 8 bytes, held twice: 2.6 MB
     with pytest.raises(DataFormatError, match=r"the records up to record 2 need 0\.00524 GB, "
                        r"limit 0\.004 GB \(memory_limit_gb\)"):

@@ -38,7 +38,7 @@ from scipy.signal import cont2discrete, lfilter
 
 __all__ = [
     "ModalModel", "Case", "multisine", "periodic_sweep", "random_model", "make_case",
-    "random_case", "write_case", "write_corpus", "CASES", "FORMATS", "SAMPLE_RATES_HZ",
+    "random_case", "write_case", "manifest_text", "write_corpus", "CASES", "FORMATS", "SAMPLE_RATES_HZ",
 ]
 
 #: Sampling rates of the corpus [Hz].
@@ -616,6 +616,31 @@ CASES = {
                                      n_samples=20000, noise_rel=0.01),
                                 dict(fmt="csv", time_digits=6)),
 }
+
+
+def manifest_text(truth: dict, *, q_rad=None) -> str:
+    """The manifest a user writes for a corpus case from what they know of their experiment:
+    the channels with kind and unit, the loops, the period, the column names where the file
+    has none, the rate where it has no time column."""
+    lines = [] if truth["time_column"] else [f"fs_hz = {truth['fs_hz']}"]
+    if truth["period_samples"]:
+        lines.append(f"period_samples = {truth['period_samples']}")
+    for side in ("input", "output"):
+        for ch in truth[side + "s"]:
+            lines += [f"[[{side}]]", f'name = "{ch["name"]}"', f'kind = "{ch["kind"]}"',
+                      f'unit = "{ch["unit"]}"']
+    ins, outs = truth["inputs"], truth["outputs"]
+    if len(ins) > 1 or len(outs) > 1:
+        for i, ch in enumerate(ins):
+            lines += ["[[loop]]", f'name = "loop{i + 1}"', f'input = "{ch["name"]}"',
+                      f'output = "{outs[i % len(outs)]["name"]}"']
+    for f in truth["files"]:
+        lines += ["[[record]]", f'file = "{f}"']
+        if truth["format"] in ("txt", "asc", "npy"):  # no header, no variable names
+            lines.append("columns = " + json.dumps(truth["columns"]))
+        if q_rad is not None:
+            lines.append(f"q_rad = {q_rad}")
+    return "\n".join(lines) + "\n"
 
 
 def write_corpus(directory, names=None) -> dict:
