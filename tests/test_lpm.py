@@ -110,7 +110,16 @@ def test_bad_signals(mode_record):
         frf_lpm(np.r_[u[:-1], np.nan], y, FS)
 
 
-def test_interior_fits_match_direct_least_squares_for_every_output():
+@pytest.fixture(params=["numpy", "compiled"])
+def lpm_path(request, monkeypatch):
+    """Run a test with the numpy line fits, then with the compiled kernel, at any size."""
+    from rrrvib.signal import lpm_numpy
+
+    monkeypatch.setattr(lpm_numpy, "MAX_LINE_OUTPUTS", 10 ** 12 if request.param == "numpy" else -1)
+    return request.param
+
+
+def test_interior_fits_match_direct_least_squares_for_every_output(lpm_path):
     """The shared-factorisation LPM equals a direct lstsq solve of each local window."""
     from rrrvib.signal import local_models as lm
 
@@ -134,7 +143,8 @@ def test_interior_fits_match_direct_least_squares_for_every_output():
 
 @pytest.mark.parametrize("noise, transient", [(1e-5, 1e3), (1e-7, 1e3)])
 def test_residual_of_a_transient_far_above_the_noise_matches_direct_least_squares(noise,
-                                                                                 transient):
+                                                                                 transient,
+                                                                                 lpm_path):
     """A smooth transient 1e8-1e10 times the noise: the window-sum differences cancel, the
     residual (and so the noise variance) must still match a direct lstsq of each window."""
     from rrrvib.signal import local_models as lm
@@ -153,3 +163,24 @@ def test_residual_of_a_transient_far_above_the_noise_matches_direct_least_square
         h_ref, s2_ref, _ = lm._edge_fit(lo + i, lo + i, R, order, U, Y[:, 0], False)
         assert abs(H[i, 0] - h_ref) <= 1e-8 * abs(h_ref)
         assert abs(s2[i, 0] - s2_ref) <= 1e-6 * s2_ref, (s2[i, 0], s2_ref)
+
+
+def test_numpy_line_fits_agree_with_the_compiled_kernel():
+    """The two implementations of the LPM line fits give the same numbers to rounding."""
+    from rrrvib.signal.lpm_kernel import lpm_lines as compiled
+    from rrrvib.signal.lpm_numpy import lpm_lines as vectorised
+
+    rng = np.random.default_rng(5)
+    for nf, p, R, order in ((700, 3, 6, 2), (900, 1, 4, 1), (800, 8, 8, 3)):
+        r = np.arange(-R, R + 1) / R
+        q = np.ascontiguousarray(np.linalg.qr(r[:, None] ** np.arange(order + 1))[0])
+        U = rng.normal(size=nf) + 1j * rng.normal(size=nf)
+        h = 1.0 / (1.0 + 1j * np.arange(nf) / 90.0)
+        Y = np.stack([(c + 1) * h * U + 10.0 ** -(2 + c) * rng.normal(size=nf)
+                      for c in range(p)], axis=1).astype(complex)
+        a, b = compiled(U, Y, R, nf - R - 1, R, order, q), vectorised(U, Y, R, nf - R - 1, R,
+                                                                      order, q)
+        assert [x.shape for x in a] == [x.shape for x in b]
+        assert np.max(np.abs(a[0] - b[0]) / np.abs(a[0])) < 1e-12
+        assert np.max(np.abs(a[1] - b[1]) / a[1]) < 1e-6
+        assert np.max(np.abs(a[2] - b[2]) / a[2]) < 1e-12

@@ -75,9 +75,15 @@ def _interior_fits_lpm(lo, hi, R, order, U, Y):
     factorisation is shared by all outputs (and the noise column ``(G^-1)_00``); each output
     adds one right-hand side. The transient polynomials ``r^0 .. r^order`` are eliminated by
     the projector ``I - Q Q^T`` (``Q`` an orthonormal basis on the window); the loop over
-    lines is compiled (:func:`rrrvib.signal.lpm_kernel.lpm_lines`).
+    lines is compiled (:func:`rrrvib.signal.lpm_kernel.lpm_lines`), or vectorised in numpy
+    for a short record (:mod:`rrrvib.signal.lpm_numpy`: faster than loading the kernel).
     """
-    from .lpm_kernel import lpm_lines
+    from . import lpm_numpy
+
+    if (hi - lo + 1) * Y.shape[1] <= lpm_numpy.MAX_LINE_OUTPUTS:
+        lpm_lines = lpm_numpy.lpm_lines
+    else:
+        from .lpm_kernel import lpm_lines
 
     nlines = 2 * R + 1
     r = np.arange(-R, R + 1) / float(R)
