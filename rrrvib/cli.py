@@ -291,12 +291,16 @@ def _stage_config(config_path, seed, artifact_path, stage_reader):
     return art, cfg, text
 
 
-def _run_on_file(stage, input_file, config_path, seed, output, force, module, function):
+def _run_on_file(stage, input_file, config_path, seed, output, force, module, function,
+                 core=None):
     """Run ``module.function(art, cfg, text, output, force=force)`` on a stage's input file,
-    read in the background while the stage's module imports."""
+    read in the background while the stage's module (and its numerical ``core`` module, when
+    the stage module imports that only when it runs) imports."""
     import importlib
 
     pending = _start_reading(stage, input_file)
+    if core is not None:
+        importlib.import_module(core, __package__)
     run = getattr(importlib.import_module(module, __package__), function)
     art, cfg, text = _stage_config(config_path, seed, input_file, lambda _p: pending.result())
     run(art, cfg, text, output, force=force)
@@ -321,7 +325,7 @@ def _file_command(argument: str, stage: str):
 def identify(excite_file, config_path, output, seed, force):
     """Design the yulewalk bandpass, estimate FRFs, fit models and the uncertainty weight."""
     _run_on_file("identify", excite_file, config_path, seed, output, force, ".ident.stage",
-                 "run_identify")
+                 "run_identify", core=".ident.identify")
 
 
 @_file_command("ident_file", "synth")

@@ -119,9 +119,9 @@ def test_side_files_follow_force(excite_file, monkeypatch):
     d = excite_file.parent
     (d / "figures").mkdir()
     (d / "figures" / "fig08_filter.png").write_bytes(b"mine")
-    import rrrvib.ident.stage as stage
+    import rrrvib.ident.identify as core
 
-    monkeypatch.setattr(stage, "identify", lambda *a: pytest.fail("computed before the check"))
+    monkeypatch.setattr(core, "identify", lambda *a: pytest.fail("computed before the check"))
     code, err, _ = _cli(["identify", excite_file, "-o", d / "i.h5"])
     assert code == 1
     assert err == [f"rrrvib identify: error: {d / 'figures' / 'fig08_filter.png'}: output exists "

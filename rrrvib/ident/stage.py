@@ -14,7 +14,6 @@ from ..io.byproducts import by_product, check_by_products, prepare_dir
 from ..io.excite_file import excitation_arrays
 from ..io.ident_file import ident_tree
 from ..io.inputs import read_stage_input
-from .identify import identify
 from .options import IdentifyOptions
 
 STAGE = "identify"
@@ -28,6 +27,8 @@ def read_input(path) -> Artifact:
 def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: bool = False,
                  plots: bool = True) -> Path:
     """Identify the excitation dataset ``art`` and write the identify artifact ``output``."""
+    from .identify import identify  # python-control, scipy: imported when the stage runs
+
     opts = IdentifyOptions.from_config(cfg)
     check_output(output, force, [art.path])
     fig_dir = Path(output).parent / "figures"
