@@ -1,11 +1,13 @@
 """`make bench`: wall time and peak memory of every stage on the default config, and the LMI
-H-infinity synthesis against slycot's Riccati solver on the same plants, in one run.
+H-infinity synthesis against slycot's Riccati solver on the same plants, and the speed targets
+for data from other machines (bench/bench_speed_targets.py), in one run.
 
 Each stage runs as its own `rrrvib` process (what a user runs), in a scratch run directory
 (bench/_run/); its wall time is measured around the process and its peak memory is the child's
 max RSS (os.wait4). Writes bench/results.json and prints a Markdown table.
 
     .venv/bin/python bench/run_all.py [--config configs/default.toml] [--repeat 3] [--skip-hinfsyn]
+                                      [--skip-speed-targets]
 
 A stage that takes under 10 s runs ``--repeat`` times and reports the median (every run is
 kept in the JSON): on a shared machine single runs of a few seconds vary by 10-20 %, and the
@@ -79,17 +81,26 @@ def reference_workload() -> dict:
             "cholesky_601_ms": 1e3 * float(np.median(chol))}
 
 
-def time_process(argv: list[str]) -> dict:
-    """Run ``argv``; wall time [s], peak RSS [MB], exit status."""
+def time_process(argv: list[str], timeout_s: float | None = None) -> dict:
+    """Run ``argv``; wall time [s], peak RSS [MB], exit status (killed after ``timeout_s``)."""
+    import threading
+
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    timer = threading.Timer(timeout_s, proc.kill) if timeout_s else None
+    if timer is not None:
+        timer.start()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
+    if timer is not None:
+        timer.cancel()
     err = proc.stderr.read().decode(errors="replace").strip().splitlines() if proc.stderr else []
     proc.returncode = os.waitstatus_to_exitcode(status)
+    timed_out = timeout_s is not None and wall >= timeout_s and proc.returncode < 0
     return {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024.0,
             "cpu_s": usage.ru_utime + usage.ru_stime, "exit": proc.returncode,
-            "stderr_tail": err[-1] if err else ""}
+            "stderr_tail": (f"killed after {timeout_s:g} s" if timed_out
+                            else err[-1] if err else "")}
 
 
 REPEAT_BELOW_S = 10.0
@@ -145,6 +156,10 @@ def markdown(results: dict) -> str:
         from bench_hinfsyn import table
 
         lines += ["", table(hs).rstrip("\n")]
+    if results.get("speed_targets"):
+        from bench_speed_targets import markdown as targets_table
+
+        lines += ["", targets_table(results["speed_targets"])]
     return "\n".join(lines)
 
 
@@ -152,6 +167,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "default.toml"))
     ap.add_argument("--skip-hinfsyn", action="store_true")
+    ap.add_argument("--skip-speed-targets", action="store_true",
+                    help="leave out bench/bench_speed_targets.py (data from other machines)")
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs of each stage under 10 s (the median is reported)")
     ap.add_argument("--out", default=str(HERE / "results.json"))
@@ -173,6 +190,13 @@ def main(argv=None) -> int:
         from bench_hinfsyn import run as run_hinfsyn
 
         results["hinfsyn"] = run_hinfsyn(clarabel=True)
+    if not args.skip_speed_targets:
+        print("speed targets: data from other machines", file=sys.stderr)
+        from bench_speed_targets import run as run_speed_targets
+
+        # the twin's design plant of this run (bench_hinfsyn reads bench/_run/ident.h5)
+        results["speed_targets"] = run_speed_targets(reference=results["reference_start"],
+                                                     repeat=max(1, args.repeat))
     results["reference_end"] = reference_workload()
     Path(args.out).write_text(json.dumps(results, indent=1, default=float) + "\n")
     print(markdown(results))
