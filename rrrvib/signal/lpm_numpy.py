@@ -4,7 +4,8 @@ The same computation as the compiled kernel :func:`rrrvib.signal.lpm_kernel.lpm_
 sums of per-line data, the transient eliminated through ``Q``, an equilibrated Cholesky solve
 of the ``(order+1)``-square normal equations per line, the residual recomputed from the data
 where the sums cancel), written with whole-array operations instead of a loop over lines. It
-agrees with the kernel to rounding (about 1e-15 relative on ``H``). A record of a few thousand
+agrees with the kernel to rounding (about 1e-15 relative on ``H``) and, using no BLAS, is
+bitwise the same on any thread count. A record of a few thousand
 lines takes milliseconds here, less than loading numba and the kernel's cache (about 0.5 s), so
 :func:`rrrvib.signal.local_models.frf_lpm` uses it below :data:`MAX_LINE_OUTPUTS`.
 """
@@ -143,5 +144,5 @@ def _direct_rss(U, Y, k0, c, theta, W, Q):
     model = sum(theta[a][:, None] * W[None, :, a] for a in range(theta.shape[0]))
     e = Y[win, c[:, None]] - model * U[win]
     for k in range(Q.shape[1]):
-        e = e - (e @ Q[:, k])[:, None] * Q[None, :, k]
+        e = e - np.sum(e * Q[None, :, k], axis=1)[:, None] * Q[None, :, k]  # no BLAS
     return np.sum(e.real * e.real + e.imag * e.imag, axis=1)
