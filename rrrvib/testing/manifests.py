@@ -70,7 +70,8 @@ def write_channels_import(case: Case, directory, fmt: str = "csv", loops=None,
 def write_robot_import(case: Case, directory, axis: str = "y",
                        q_rad=(0.0, 0.2, -2.0), seed: int = 1) -> Path:
     """Write the first experiment of the single-input ``case`` as ``<name>_<axis>.csv`` in the
-    robot form of the import, and its manifest ``<name>.toml``; returns the manifest's path."""
+    robot form of the import (no time column), and its manifest ``<name>.toml`` (``fs_hz``);
+    returns the manifest's path."""
     if case.model.n_in != 1:
         raise ValueError(f"the robot form holds one force per record; {case.name} has "
                          f"{case.model.n_in} inputs")
@@ -82,9 +83,8 @@ def write_robot_import(case: Case, directory, axis: str = "y",
     cross = iter((0.02, -0.015))
     accel = {a: y if a == axis else next(cross) * y + noise * rng.standard_normal(y.size)
              for a in "xyz"}
-    names = ["t", f"force_{axis}", "accel_x", "accel_y", "accel_z"]
-    data = np.column_stack([np.arange(u.size) / case.fs_hz, u,
-                            accel["x"], accel["y"], accel["z"]])
+    names = [f"force_{axis}", "accel_x", "accel_y", "accel_z"]  # the rate: the manifest's fs_hz
+    data = np.column_stack([u, accel["x"], accel["y"], accel["z"]])
     csv = directory / f"{case.name}_{axis}.csv"
     np.savetxt(csv, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
     manifest = directory / f"{case.name}.toml"
