@@ -4,8 +4,8 @@ The same computation as the compiled kernel :func:`rrrvib.signal.lpm_kernel.lpm_
 sums of per-line data, the transient eliminated through ``Q``, an equilibrated Cholesky solve
 of the ``(order+1)``-square normal equations per line, the residual recomputed from the data
 where the sums cancel), written with whole-array operations instead of a loop over lines. It
-agrees with the kernel to rounding (1e-15 relative on ``H`` in tests) and, using no BLAS, is
-bitwise the same on any thread count. A record of a few thousand
+agrees with the kernel to rounding (about 1e-15 relative on ``H``; tests/test_lpm.py asserts
+1e-12) and, using no BLAS, is bitwise the same on any thread count. A record of a few thousand
 lines takes milliseconds here, less than loading numba and the kernel's cache (0.5-1 s), so
 :func:`rrrvib.signal.local_models.frf_lpm` uses it below :data:`MAX_LINE_OUTPUTS`.
 """
