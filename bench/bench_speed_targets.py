@@ -13,11 +13,12 @@ of the same run, since the machine's speed drifts by up to 2x):
 - ``mimo_2x8``: ``rrrvib identify`` + ``rrrvib synth`` on ``mimo2x8_hadamard_mat73`` (two
   forces, eight accelerometers, 2 kHz).
 
-A case is imported in the channels form of the manifest (its files as the corpus writes them,
-:func:`rrrvib.testing.manifests.write_channels_import`) when ``rrrvib import`` accepts that;
-otherwise a single-input case falls back to the robot form
+A case is imported and identified in the channels form of the manifest (its files as the corpus
+writes them, :func:`rrrvib.testing.manifests.write_channels_import`) when ``rrrvib import`` and
+``rrrvib identify`` accept that; otherwise a single-input case falls back to the robot form
 (:func:`~rrrvib.testing.manifests.write_robot_import`), and a multi-input one is reported as not
-supported yet with the import's message. The form used is recorded (``"form"``).
+supported yet with the refusing stage's message. The form used is recorded (``"form"``, and
+``"channels_form_failed"`` with the reason when it fell back).
 
 The targets in seconds hold on the quieter machine of the README's speed table, whose
 reference was :data:`REFERENCE_IMPORT_CONTROL_S`; ``target_ratio`` is the target over that
@@ -80,25 +81,41 @@ def _ratio(entry: dict, reference: dict, target_s: float | None) -> dict:
     return entry
 
 
-def import_case(name: str, directory: Path) -> dict:
-    """Write the corpus case ``name`` into ``directory`` and ``rrrvib import`` it to
-    ``directory/excite.h5``: ``{"form", "exit", "stderr_tail", "excite"}``."""
+def _import(directory: Path, manifest: Path) -> dict:
+    return _rrrvib("import", manifest, "-o", directory / "excite.h5", "--force", "-q")
+
+
+def identified_case(name: str, directory: Path) -> dict:
+    """Write the corpus case ``name`` into ``directory``, ``rrrvib import`` and ``rrrvib
+    identify`` it (``directory/excite.h5``, ``directory/ident.h5``): in the channels form, and
+    for a single-input case in the robot form when the channels form fails. Returns ``form``,
+    ``stage`` and ``run`` of the last process (``run["exit"]`` 0: identified), and why the
+    channels form failed (``channels_form_failed``) when the robot form was used."""
     from rrrvib.testing.corpus import CASES, make_case
     from rrrvib.testing.manifests import write_channels_import, write_robot_import
 
     case_kw, write_kw = CASES[name]
     case = make_case(name=name, **case_kw)
-    excite = directory / "excite.h5"
-    manifest = write_channels_import(case, directory / "channels", **write_kw)
-    run = _rrrvib("import", manifest, "-o", excite, "--force", "-q")
-    out = {"form": "channels", "exit": run["exit"], "stderr_tail": run["stderr_tail"],
-           "excite": excite}
-    if run["exit"] != 0 and case.model.n_in == 1:
-        run = _rrrvib("import", write_robot_import(case, directory / "robot"), "-o", excite,
-                      "--force", "-q")
-        out.update(form="robot", exit=run["exit"], stderr_tail=run["stderr_tail"],
-                   channels_form_refused=out["stderr_tail"])
+    out = {}
+    forms = [("channels", lambda: write_channels_import(case, directory / "channels",
+                                                         **write_kw))]
+    if case.model.n_in == 1:
+        forms.append(("robot", lambda: write_robot_import(case, directory / "robot")))
+    for form, write in forms:
+        if out:
+            out = {"channels_form_failed": f"{out['stage']}: {out['run']['stderr_tail']}"}
+        out |= {"form": form, "stage": "import", "run": _import(directory, write())}
+        if out["run"]["exit"] == 0:
+            out |= {"stage": "identify",
+                    "run": _rrrvib("identify", directory / "excite.h5", "-o",
+                                   directory / "ident.h5", "--force", "-q")}
+            if out["run"]["exit"] == 0:
+                break
     return out
+
+
+def _failed(step: dict) -> dict:
+    return {"exit": step["run"]["exit"], "error": f"{step['stage']}: {step['run']['stderr_tail']}"}
 
 
 def _timed(argv, repeat: int) -> dict:
@@ -111,13 +128,16 @@ def _timed(argv, repeat: int) -> dict:
     return median
 
 
+def _about(step: dict) -> dict:
+    return {k: step[k] for k in ("form", "channels_form_failed") if k in step}
+
+
 def identify_siso_1024(reference: dict, work: Path, repeat: int = 3) -> dict:
-    imp = import_case(SISO_CASE, work)
-    entry = {"case": SISO_CASE, "form": imp["form"]}
-    if imp["exit"] != 0:
-        return entry | {"exit": imp["exit"], "wall_s": float("nan"),
-                        "error": f"import: {imp['stderr_tail']}"}
-    entry |= _timed(["identify", imp["excite"], "-o", work / "ident.h5", "--force", "-q"],
+    step = identified_case(SISO_CASE, work)
+    entry = {"case": SISO_CASE} | _about(step)
+    if step["run"]["exit"] != 0:
+        return entry | _failed(step)
+    entry |= _timed(["identify", work / "excite.h5", "-o", work / "ident.h5", "--force", "-q"],
                     repeat)
     return _ratio(entry, reference, TARGETS_S["identify_siso_1024"])
 
@@ -129,17 +149,12 @@ def synth_corpus(reference: dict, work: Path, cases=None, repeat: int = 1) -> li
     rows = []
     for name in cases or CASES:
         d = work / name
-        imp = import_case(name, d)
-        row = {"case": name, "form": imp["form"]}
-        if imp["exit"] != 0:
-            rows.append(row | {"exit": imp["exit"], "error": f"import: {imp['stderr_tail']}"})
+        step = identified_case(name, d)
+        row = {"case": name} | _about(step)
+        if step["run"]["exit"] != 0:
+            rows.append(row | _failed(step))
             continue
-        ident = _rrrvib("identify", imp["excite"], "-o", d / "ident.h5", "--force", "-q")
-        row["identify_wall_s"] = ident["wall_s"]
-        if ident["exit"] != 0:
-            rows.append(row | {"exit": ident["exit"],
-                               "error": f"identify: {ident['stderr_tail']}"})
-            continue
+        row["identify_wall_s"] = step["run"]["wall_s"]
         row |= _timed(["synth", d / "ident.h5", "-o", d / "synth.h5", "--force", "-q"], repeat)
         rows.append(_ratio(row, reference, TARGETS_S["synth_corpus"]))
     return rows
@@ -163,22 +178,19 @@ def lmi_vs_riccati(repeat: int = 3) -> dict:
 
 
 def mimo_2x8(reference: dict, work: Path) -> dict:
-    imp = import_case(MIMO_CASE, work)
-    entry = {"case": MIMO_CASE, "form": imp["form"]}
-    if imp["exit"] != 0:
-        return entry | {"supported": False, "exit": imp["exit"],
-                        "note": f"not supported yet: the import refuses the record "
-                                f"({imp['stderr_tail']})"}
-    t0 = time.perf_counter()
-    ident = _rrrvib("identify", imp["excite"], "-o", work / "ident.h5", "--force", "-q")
-    entry |= {"supported": True, "identify": ident}
-    if ident["exit"] == 0:
-        entry["synth"] = _rrrvib("synth", work / "ident.h5", "-o", work / "synth.h5",
-                                 "--force", "-q")
-    last = entry.get("synth", ident)
-    entry |= {"exit": last["exit"], "wall_s": time.perf_counter() - t0}
-    if last["exit"] != 0:
-        entry["note"] = f"{'synth' if 'synth' in entry else 'identify'}: {last['stderr_tail']}"
+    """identify + synth on the 2-input x 8-output case; "not supported yet" while the import or
+    identify refuses it."""
+    step = identified_case(MIMO_CASE, work)
+    entry = {"case": MIMO_CASE} | _about(step)
+    if step["run"]["exit"] != 0:
+        return entry | {"supported": False, "exit": step["run"]["exit"],
+                        "note": f"not supported yet: {step['stage']} refuses the record "
+                                f"({step['run']['stderr_tail']})"}
+    synth = _rrrvib("synth", work / "ident.h5", "-o", work / "synth.h5", "--force", "-q")
+    entry |= {"supported": True, "identify": step["run"], "synth": synth, "exit": synth["exit"],
+              "wall_s": step["run"]["wall_s"] + synth["wall_s"]}
+    if synth["exit"] != 0:
+        entry["note"] = f"synth: {synth['stderr_tail']}"
     return _ratio(entry, reference, TARGETS_S["mimo_2x8"])
 
 
@@ -218,10 +230,10 @@ def markdown(res: dict) -> str:
         if "ratio_to_reference" not in e:
             return f"| {label} | – | – | – | {e.get('note') or e.get('error')} |"
         target = (f"{e['target_s']:g} s (×{e['target_ratio']:.2f})" if "target_s" in e else "–")
-        verdict = ("meets" if e.get("meets_target") else
-                   "misses" if "meets_target" in e else "") + \
-            (f"; exit {e['exit']}: {e.get('note') or e.get('stderr_tail', '')}"
-             if e.get("exit") else "")
+        verdict = "; ".join(
+            ([("meets" if e["meets_target"] else "misses")] if "meets_target" in e else []) +
+            ([f"exit {e['exit']}: {e.get('note') or e.get('stderr_tail', '')}"]
+             if e.get("exit") else []))
         return (f"| {label} | {e['wall_s']:.2f} | {e['ratio_to_reference']:.2f} | {target} | "
                 f"{verdict} |")
 

@@ -17,35 +17,11 @@ from rrrvib.excite.stage import run_import
 from rrrvib.io.excite_file import read_excite
 from rrrvib.io.provenance import recorded_inputs
 from rrrvib.testing.corpus import CASES, make_case, write_case
+from rrrvib.testing.manifests import user_manifest
 
 TEXT = ("txt", "csv", "tsv", "asc")
 #: %.9g keeps every value to half a unit of its 9th significant digit
 NINE_DIGITS = 5.000001e-9
-
-
-def user_manifest(truth: dict, *, q_rad=None) -> str:
-    """The manifest a user writes for a corpus case from what they know of their experiment:
-    the channels with kind and unit, the loops, the period, the column names where the file
-    has none, the rate where it has no time column."""
-    lines = [] if truth["time_column"] else [f"fs_hz = {truth['fs_hz']}"]
-    if truth["period_samples"]:
-        lines.append(f"period_samples = {truth['period_samples']}")
-    for side in ("input", "output"):
-        for ch in truth[side + "s"]:
-            lines += [f"[[{side}]]", f'name = "{ch["name"]}"', f'kind = "{ch["kind"]}"',
-                      f'unit = "{ch["unit"]}"']
-    ins, outs = truth["inputs"], truth["outputs"]
-    if len(ins) > 1 or len(outs) > 1:
-        for i, ch in enumerate(ins):
-            lines += ["[[loop]]", f'name = "loop{i + 1}"', f'input = "{ch["name"]}"',
-                      f'output = "{outs[i % len(outs)]["name"]}"']
-    for f in truth["files"]:
-        lines += ["[[record]]", f'file = "{f}"']
-        if truth["format"] in ("txt", "asc", "npy"):  # no header, no variable names
-            lines.append("columns = " + json.dumps(truth["columns"]))
-        if q_rad is not None:
-            lines.append(f"q_rad = {q_rad}")
-    return "\n".join(lines) + "\n"
 
 
 def corpus_case(tmp_path, name):

@@ -42,7 +42,7 @@ def test_channels_form_declares_every_channel_loop_and_file(tmp_path):
                      input_kind="torque", output_kind="velocity")
     spec = tomllib.loads(write_channels_import(case, tmp_path, "asc", time_column=False)
                          .read_text())
-    assert spec["fs_hz"] == 1000.0
+    assert spec["fs_hz"] == 1000.0 and spec["period_samples"] == 1024
     assert [(c["name"], c["kind"], c["unit"]) for c in spec["input"]] == \
         [("torque1", "torque", "N*m"), ("torque2", "torque", "N*m")]
     assert [c["kind"] for c in spec["output"]] == ["velocity"] * 3
@@ -53,3 +53,14 @@ def test_channels_form_declares_every_channel_loop_and_file(tmp_path):
     assert all(r["columns"] == ["torque1", "torque2", "vel1", "vel2", "vel3"]
                for r in spec["record"])
     assert all((tmp_path / r["file"]).is_file() for r in spec["record"])
+
+
+def test_channels_form_imports(tmp_path):
+    """The import accepts the channels-form manifest of a short case."""
+    from rrrvib.excite.stage import run_import
+    from rrrvib.io.excite_file import read_excite
+
+    case = make_case(6, excitation="random", n_samples=1024, noise_rel=0.01)
+    out = run_import(write_channels_import(case, tmp_path, "asc", time_column=False), "", 1,
+                     tmp_path / "e.h5")
+    np.testing.assert_allclose(read_excite(out).get("excite")["input"][0], case.u, rtol=1e-8)

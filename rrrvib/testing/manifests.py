@@ -1,8 +1,8 @@
 """Manifests of ``rrrvib import`` for the cases of :mod:`rrrvib.testing.corpus`.
 
-- :func:`write_channels_import` -- the case's files as :func:`~rrrvib.testing.corpus.write_case`
-  writes them and a manifest of the channels form (declared ``[[input]]``, ``[[output]]`` and
-  ``[[loop]]`` tables, columns found by their names; docs/real-data.md).
+- :func:`user_manifest`, :func:`write_channels_import` -- the case's files as
+  :func:`~rrrvib.testing.corpus.write_case` writes them and a manifest of the channels form
+  (declared ``[[input]]``, ``[[output]]`` and ``[[loop]]`` tables; docs/real-data.md).
 - :func:`write_robot_import` -- a single-input case in the robot form of the twin's import
   (one ``[[record]]`` with ``axis``, CSV columns ``force_<axis>``, ``accel_x`` .. ``accel_z``):
   the case's first output is the accelerometer channel of the axis; the robot form requires the
@@ -12,13 +12,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
-from .corpus import INPUT_UNITS, OUTPUT_UNITS, Case, write_case
+from .corpus import Case, write_case
 
-__all__ = ["write_channels_import", "write_robot_import"]
+__all__ = ["user_manifest", "write_channels_import", "write_robot_import"]
 
 #: formats of :data:`~rrrvib.testing.corpus.FORMATS` whose files do not name their columns
 _NO_NAMES = ("txt", "asc", "npy")
@@ -28,42 +29,41 @@ def _toml_list(values) -> str:
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
 
-def write_channels_import(case: Case, directory, fmt: str = "csv", loops=None,
-                          **write_kw) -> Path:
-    """Write ``case`` (:func:`~rrrvib.testing.corpus.write_case`) and its channels-form
-    manifest ``<name>.toml`` into ``directory``; returns the manifest's path.
+def user_manifest(truth: dict, *, q_rad=None) -> str:
+    """The manifest a user writes for a corpus case from what they know of their experiment
+    (``truth``: the case's ``<stem>.truth.json``): the channels with kind and unit, the loops
+    (input ``i`` to output ``i``, when there is more than one channel), the period, the column
+    names where the file has none, the rate where it has no time column."""
+    lines = [] if truth["time_column"] else [f"fs_hz = {truth['fs_hz']}"]
+    if truth["period_samples"]:
+        lines.append(f"period_samples = {truth['period_samples']}")
+    for side in ("input", "output"):
+        for ch in truth[side + "s"]:
+            lines += [f"[[{side}]]", f'name = "{ch["name"]}"', f'kind = "{ch["kind"]}"',
+                      f'unit = "{ch["unit"]}"']
+    ins, outs = truth["inputs"], truth["outputs"]
+    if len(ins) > 1 or len(outs) > 1:
+        for i, ch in enumerate(ins):
+            lines += ["[[loop]]", f'name = "loop{i + 1}"', f'input = "{ch["name"]}"',
+                      f'output = "{outs[i % len(outs)]["name"]}"']
+    for f in truth["files"]:
+        lines += ["[[record]]", f'file = "{f}"']
+        if truth["format"] in _NO_NAMES:
+            lines.append("columns = " + json.dumps(truth["columns"]))
+        if q_rad is not None:
+            lines.append(f"q_rad = {q_rad}")
+    return "\n".join(lines) + "\n"
 
-    ``loops``: ``(input index, output index)`` pairs to compensate (default: input ``i`` to
-    output ``i`` for each input). Files that do not name their columns (headerless text,
-    ``.npy``) get the record's ``columns`` list.
-    """
+
+def write_channels_import(case: Case, directory, fmt: str = "csv", **write_kw) -> Path:
+    """Write ``case`` (:func:`~rrrvib.testing.corpus.write_case`) and its channels-form
+    manifest ``<name>.toml`` (:func:`user_manifest`) into ``directory``; returns the
+    manifest's path."""
     directory = Path(directory)
-    paths = write_case(case, directory, fmt, **write_kw)
-    m = case.model
-    lines = [f"fs_hz = {case.fs_hz!r}", ""]
-    for name in case.input_names:
-        lines += ["[[input]]", f'name = "{name}"', f'kind = "{m.input_kind}"',
-                  f'unit = "{INPUT_UNITS[m.input_kind]}"', ""]
-    for name, kind in zip(case.output_names, m.output_kind):
-        lines += ["[[output]]", f'name = "{name}"', f'kind = "{kind}"',
-                  f'unit = "{OUTPUT_UNITS[kind]}"', ""]
-    pairs = loops if loops is not None else [(i, i) for i in range(m.n_in)]
-    if loops is not None or m.n_in > 1 or m.n_out > 1:
-        for i, o in pairs:
-            lines += ["[[loop]]", f'name = "{case.output_names[o]}"',
-                      f'input = "{case.input_names[i]}"', f'output = "{case.output_names[o]}"',
-                      ""]
-    names = (["t"] if write_kw.get("time_column", True) else []) + case.input_names + \
-        case.output_names
-    for p in paths:
-        lines += ["[[record]]", f'file = "{p.name}"']
-        if fmt in _NO_NAMES:
-            lines.append("columns = [" + ", ".join(f'"{n}"' for n in names) + "]")
-        if fmt.endswith("_matrix"):
-            lines.append('matrix = "data"')
-        lines.append("")
+    write_case(case, directory, fmt, **write_kw)
+    truth = json.loads((directory / f"{case.name}.truth.json").read_text())
     manifest = directory / f"{case.name}.toml"
-    manifest.write_text("\n".join(lines))
+    manifest.write_text(user_manifest(truth))
     return manifest
 
 
