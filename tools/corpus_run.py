@@ -23,7 +23,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rrrvib.testing.corpus import CASES, make_case, manifest_text, write_case  # noqa: E402
+from rrrvib.testing.corpus import CASES, make_case  # noqa: E402
+from rrrvib.testing.manifests import write_channels_import  # noqa: E402
 
 
 def _cli(*args, cwd) -> tuple[int, str, str, float]:
@@ -58,11 +59,10 @@ def run_case(name: str, root: Path) -> dict:
     d = root / name
     d.mkdir(parents=True, exist_ok=True)
     case = make_case(name=name, **case_kw)
-    write_case(case, d, **write_kw)
+    manifest = write_channels_import(case, d, **write_kw).name
     truth = json.loads((d / f"{name}.truth.json").read_text())
-    (d / "manifest.toml").write_text(manifest_text(truth))
     row = {"case": name, "truth_modes_hz": truth["modes_hz"], "truth_zeta": truth["zeta"]}
-    steps = [("import", ["import", "manifest.toml", "-o", "excite.h5", "--force"]),
+    steps = [("import", ["import", manifest, "-o", "excite.h5", "--force"]),
              ("identify", ["identify", "excite.h5", "-o", "ident.h5", "--force"]),
              ("synth", ["synth", "ident.h5", "-o", "synth.h5", "--force"]),
              ("validate", ["validate", "synth.h5", "-o", "validate.h5", "--force"])]
