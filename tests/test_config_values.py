@@ -135,7 +135,7 @@ def test_every_committed_config_parses_and_default_toml_holds_the_defaults():
     from pathlib import Path
 
     from rrrvib.config import load_config
-    from rrrvib.ident.options import IdentifyOptions
+    from rrrvib.ident.options import TWIN_FIT_ORDERS, IdentifyOptions
     from rrrvib.robot.params import TwinParams
     from rrrvib.specs import Specs
     from rrrvib.synth.options import SynthOptions
@@ -145,7 +145,9 @@ def test_every_committed_config_parses_and_default_toml_holds_the_defaults():
     for path in sorted(root.glob("*.toml")):
         check_config(load_config(path)[0])
     cfg = load_config(root / "default.toml")[0]
-    for cls in (IdentifyOptions, SynthOptions, Specs, ValidateOptions):
+    # the twin's fit orders are written out; the built-in default takes them from the data
+    assert IdentifyOptions.from_config(cfg) == IdentifyOptions(**TWIN_FIT_ORDERS)
+    for cls in (SynthOptions, Specs, ValidateOptions):
         assert cls.from_config(cfg) == cls(), cls.TABLE
     assert TwinParams.from_config(cfg) == TwinParams()
 

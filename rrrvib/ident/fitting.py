@@ -1,17 +1,154 @@
-"""Per-configuration fit and per-loop nominal model and uncertainty of the identify stage."""
+"""Per-configuration fit and per-loop nominal model and uncertainty of the identify stage.
+
+The fit of one configuration (:func:`_fit_config`) takes the orders the user gave, or with
+``fit_na = fit_nb = "auto"`` finds them from the data: the resonances of ``|H|`` (peaks passing
+the half-power test, :func:`rrrvib.ident.resonances.find_resonances`) give the number of modes
+``m``; fits of order ``2 m + k`` (``k`` = 0, 1, 2 background poles: a sensor high-pass, the
+hold and the modes outside the band) are compared by the Bayesian information criterion;
+then, while the misfit beyond the lines' noise exceeds ``ORDER_TOL_DB``, a pair is added where
+the misfit is largest and kept when it lowers the cost. Every fit is judged on its misfit
+(``fit_error_max_db``) and on its real poles (none may collapse onto s = 0).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import control
 
 from .errors import IdentificationError
 from .options import IdentifyOptions
+from .resonances import find_resonances, half_power_zeta
 from .tf_fit import fit_tf, frf_weight, modal_parameters
-from .uncertainty import frequency_response, multiplicative_uncertainty, nominal_model
+from .uncertainty import (bounding_weight, frequency_response, multiplicative_uncertainty,
+                          nominal_model)
+
+#: "auto" orders: pairs are added while the misfit beyond the noise exceeds this [dB]
+ORDER_TOL_DB = 1.0
+#: an added pair is kept when the weighted cost falls below this fraction of the previous one
+ORDER_GAIN = 0.7
+#: a real pole below this fraction of fit_f_min_hz is no high-pass the data show (s ~ 0)
+REAL_POLE_MIN = 0.01
+#: a complex pair above this damping ratio is background, not a mode
+ZETA_MODE_MAX = 0.3
+#: coverage factor of the FRF's standard deviation in the one-configuration weight
+SIGMA_COVERAGE = 2.0
 
 
-def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions):
-    """The fit of one configuration's FRF: ``(model, modal frequencies, dampings, fit error dB)``."""
+@dataclass(frozen=True)
+class ConfigFit:
+    """The fit of one configuration's FRF and how well it matches.
+
+    ``freq_hz`` / ``zeta`` are the modes (complex pairs in the fit band with
+    ``zeta < ZETA_MODE_MAX``), ``zeta_hp`` the half-power estimate of the FRF peak at each
+    mode (NaN where the lines do not resolve it); ``max_db`` / ``median_db`` the largest and
+    median ``|20 log10 |G / H||`` on the reliable lines, ``excess_db`` the largest misfit
+    beyond the lines' 3-sigma noise (what ``fit_error_max_db`` bounds); ``rel_resid``
+    ``|H / G - 1|`` and ``rel_sigma`` ``sigma_H / |G|`` on every line; ``reliable`` the lines
+    that count.
+    """
+
+    model: control.TransferFunction
+    freq_hz: np.ndarray
+    zeta: np.ndarray
+    zeta_hp: np.ndarray
+    max_db: float
+    median_db: float
+    excess_db: float
+    nb: int
+    na: int
+    rel_resid: np.ndarray
+    rel_sigma: np.ndarray
+    reliable: np.ndarray
+
+    def quality(self) -> dict:
+        """Max / median dB misfit, misfit beyond the noise, orders, modes and dampings."""
+        return {"max_db": self.max_db, "median_db": self.median_db,
+                "excess_db": self.excess_db, "nb": self.nb, "na": self.na,
+                "modes_hz": self.freq_hz, "zeta": self.zeta, "zeta_hp": self.zeta_hp}
+
+
+def _modes(G, opts: IdentifyOptions):
+    f_m, z_m = modal_parameters(G)
+    keep = (f_m >= opts.fit_f_min_hz) & (f_m <= opts.fit_f_max_hz) & (z_m < ZETA_MODE_MAX)
+    return f_m[keep], z_m[keep]
+
+
+def _misfit(G, freq, H, rel_sigma, use):
+    """``(dB misfit, misfit beyond 3 sigma)`` on the lines ``use``."""
+    e_db = np.abs(20 * np.log10(np.abs(frequency_response(G, freq[use]) / H[use])))
+    return e_db, np.maximum(0.0, e_db - 20 * np.log10(1 + 3 * rel_sigma[use]))
+
+
+def _check_real_poles(G, name: str, opts: IdentifyOptions):
+    """A real pole near s = 0 is no high-pass of the data: refuse it (unstabilisable plant)."""
+    p = np.asarray(G.poles())
+    real = p[np.abs(p.imag) <= 1e-9 * np.maximum(np.abs(p), 1e-300)]
+    low = real[np.abs(real) < 2 * np.pi * REAL_POLE_MIN * opts.fit_f_min_hz]
+    if low.size and name:
+        raise IdentificationError(
+            f"{name}: the fit puts a real pole at {abs(low[0].real) / (2 * np.pi):.3g} Hz, "
+            f"far below the fit band ({opts.fit_f_min_hz:g} Hz): the data show no such "
+            f"high-pass; lower [identify] fit_na and fit_nb by one or set both to \"auto\"")
+    return low.size == 0
+
+
+def _fit(freq, H, w, nb, na, opts: IdentifyOptions, poles0=None):
+    return fit_tf(freq, H, nb=nb, na=na, weight=w, f_min_hz=opts.fit_f_min_hz,
+                  f_max_hz=opts.fit_f_max_hz, delay_s=opts.fit_delay_s,
+                  max_lines=opts.fit_max_lines, poles0=poles0)
+
+
+def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
+    """Orders from the data (see the module docstring): ``(G, nb, na)``."""
+    peaks = find_resonances(freq[use], H[use], rel_sigma=rel_sigma[use])
+    m = int(np.clip(len(peaks), 1, opts.fit_modes_max))
+    n_lines = None
+    best = None
+    for k in (0, 1, 2):
+        na = 2 * m + k
+        try:
+            G, info = _fit(freq, H, w, na, na, opts)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        n_lines = info["n_lines"]
+        if not _check_real_poles(G, "", opts):
+            continue
+        n = 2 * n_lines
+        bic = n * np.log(max(info["cost"], 1e-300)) + (2 * na + 1) * np.log(n)
+        if best is None or bic < best[0]:
+            best = (bic, G, na, info["cost"])
+    if best is None:
+        raise ValueError("no model order between 2 and 2 m + 2 could be fitted")
+    _, G, na, cost = best
+    while _modes(G, opts)[0].size < opts.fit_modes_max:
+        _, excess = _misfit(G, freq, H, rel_sigma, use)
+        if excess.max() <= ORDER_TOL_DB:
+            break
+        f_star = freq[use][int(np.argmax(excess))]
+        zeta0 = half_power_zeta(freq[use], np.abs(H[use]), int(np.argmax(excess)))
+        w0 = 2 * np.pi * f_star
+        z0 = zeta0 if np.isfinite(zeta0) else 0.01
+        pair = w0 * (-z0 + 1j * np.sqrt(1 - z0 * z0))
+        tried = []
+        for poles0 in (np.concatenate((G.poles(), [pair, np.conj(pair)])), None):
+            try:
+                tried.append(_fit(freq, H, w, na + 2, na + 2, opts, poles0=poles0))
+            except (ValueError, np.linalg.LinAlgError):
+                continue
+        tried = [(Gt, it) for Gt, it in tried if _check_real_poles(Gt, "", opts)]
+        if not tried:
+            break
+        G_new, info = min(tried, key=lambda t: t[1]["cost"])
+        if info["cost"] >= ORDER_GAIN * cost:
+            break
+        G, na, cost = G_new, na + 2, info["cost"]
+    return G, na, na
+
+
+def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> ConfigFit:
+    """The fit of one configuration's FRF (see :class:`ConfigFit`)."""
     reliable = (coh >= opts.coherence_min) & band
     frac = reliable.sum() / max(1, band.sum())
     if frac < opts.min_reliable_fraction:
@@ -26,43 +163,86 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions):
     else:
         w = np.ones(freq.size)
     w = np.where(coh >= opts.coherence_min, w, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)
     try:
-        G, _ = fit_tf(freq, H, nb=opts.fit_nb, na=opts.fit_na, weight=w,
-                      f_min_hz=opts.fit_f_min_hz, f_max_hz=opts.fit_f_max_hz,
-                      delay_s=opts.fit_delay_s, max_lines=opts.fit_max_lines)
+        if opts.fit_na == "auto":
+            G, nb, na = _auto_fit(freq, H, w, rel_sigma, reliable, opts)
+        else:
+            nb, na = opts.fit_nb, opts.fit_na
+            G, _ = _fit(freq, H, w, nb, na, opts)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise IdentificationError(f"{name}: fit failed: {exc}") from None
     poles = G.poles()
     if not np.all(np.isfinite(poles)) or np.any(poles.real >= 0):
         raise IdentificationError(f"{name}: fitted model is unstable (poles {np.round(poles, 1)})")
-    f_m, z_m = modal_parameters(G)
-    resid = 20 * np.log10(np.abs(frequency_response(G, freq[reliable]) / H[reliable]))
-    return G, f_m, z_m, float(np.max(np.abs(resid))) if resid.size else np.nan
+    _check_real_poles(G, name, opts)
+    f_m, z_m = _modes(G, opts)
+    fr, mag = freq[reliable], np.abs(H[reliable])
+    zeta_hp = np.array([half_power_zeta(fr, mag, int(np.argmin(np.abs(fr - fk))))
+                        if fr.size else np.nan for fk in f_m])
+    e_db, excess = _misfit(G, freq, H, rel_sigma, reliable)
+    g = frequency_response(G, freq)
+    fit = ConfigFit(G, f_m, z_m, zeta_hp, float(np.max(e_db)) if e_db.size else np.nan,
+                    float(np.median(e_db)) if e_db.size else np.nan,
+                    float(np.max(excess)) if excess.size else np.nan, int(nb), int(na),
+                    np.abs(H / g - 1.0), np.sqrt(np.maximum(var, 0.0)) / np.abs(g), reliable)
+    if fit.excess_db > opts.fit_error_max_db:
+        at = freq[reliable][int(np.argmax(excess))]
+        raise IdentificationError(
+            f"{name}: the fit (nb = {nb}, na = {na}, {f_m.size} modes) misses the FRF by "
+            f"{fit.excess_db:.1f} dB beyond its noise at {at:.4g} Hz, more than [identify] "
+            f"fit_error_max_db = {opts.fit_error_max_db:g}: raise fit_na and fit_nb (or set "
+            "both to \"auto\"), or narrow fit_f_min_hz .. fit_f_max_hz")
+    return fit
+
+
+def _single_config_weight(freq, fit: ConfigFit, opts: IdentifyOptions):
+    """``(rel_err (1, nf), W_m)`` of one configuration: the fit residual and the FRF's noise.
+
+    The envelope ``|H / G - 1| + SIGMA_COVERAGE sigma_H / |G|`` on the reliable lines, never
+    below ``uncertainty_floor``, bounded from above by :func:`bounding_weight`: an unmodelled
+    resonance in the band shows in ``W_m``, and the weight is never vacuous.
+    """
+    use = fit.reliable
+    env = fit.rel_resid + SIGMA_COVERAGE * np.where(np.isfinite(fit.rel_sigma), fit.rel_sigma, 0)
+    env = np.maximum(env[use], opts.uncertainty_floor)
+    W_m = bounding_weight(freq[use], env, order=opts.uncertainty_order,
+                          n_peaks=opts.uncertainty_n_peaks)
+    return fit.rel_resid[None, :], W_m
 
 
 def _identify_axis(freq, H, coh, band, axis, opts: IdentifyOptions, fits) -> dict:
     reliable = (coh >= opts.coherence_min) & band
-    models, fn, zeta, err_db = [], [], [], []
-    for fit in fits:  # the first failing configuration raises
-        G, f_m, z_m, e = fit.result()
-        models.append(G)
-        fn.append(f_m)
-        zeta.append(z_m)
-        err_db.append(e)
+    results = [fit.result() for fit in fits]  # the first failing configuration raises
+    models = [r.model for r in results]
+    fn = [r.freq_hz for r in results]
+    zeta = [r.zeta for r in results]
     n_modes = min(len(f) for f in fn)
     if n_modes == 0:
         raise IdentificationError(f"axis {axis}: the fitted models have no resonant mode")
     mask_any = reliable.any(axis=0)
     G_nom, index, _ = nominal_model(freq, models, mask=mask_any)
-    against = models if opts.uncertainty_against == "models" else H
-    rel_err, W_m = multiplicative_uncertainty(freq, against, G_nom,
-                                              reliable if opts.uncertainty_against == "frf" else mask_any,
-                                              order=opts.uncertainty_order,
-                                              n_peaks=opts.uncertainty_n_peaks)
+    if len(results) == 1:
+        rel_err, W_m = _single_config_weight(freq, results[0], opts)
+    else:
+        against = models if opts.uncertainty_against == "models" else H
+        mask = reliable if opts.uncertainty_against == "frf" else mask_any
+        rel_err, W_m = multiplicative_uncertainty(freq, against, G_nom, mask,
+                                                  order=opts.uncertainty_order,
+                                                  n_peaks=opts.uncertainty_n_peaks)
+        env = np.where(np.broadcast_to(mask, rel_err.shape), rel_err, 0.0).max(axis=0)
+        if env[mask_any].max() < opts.uncertainty_floor:  # the models agree: not a proof
+            W_m = bounding_weight(freq[mask_any],
+                                  np.maximum(env[mask_any], opts.uncertainty_floor),
+                                  order=opts.uncertainty_order,
+                                  n_peaks=opts.uncertainty_n_peaks)
     return {
         "models": models, "G_nom": G_nom, "nominal_index": int(index), "W_m": W_m,
         "rel_err": rel_err, "reliable": reliable,
         "modal_freq_hz": np.array([f[:n_modes] for f in fn]),
         "modal_zeta": np.array([z[:n_modes] for z in zeta]),
-        "fit_error_db": np.array(err_db),
+        "fit_error_db": np.array([r.max_db for r in results]),
+        "fit_median_db": np.array([r.median_db for r in results]),
+        "fit_quality": [r.quality() for r in results],
     }

@@ -10,6 +10,23 @@ from ..options import Options, option
 
 #: bound of every frequency key [Hz]
 FREQ_MAX_HZ = 1e6
+#: largest fit order
+ORDER_MAX = 40
+#: the RRR twin's fit orders ("sensor high-pass + two modes"), written out in
+#: configs/default.toml; the built-in default counts the resonances in the data ("auto")
+TWIN_FIT_ORDERS = {"fit_nb": 5, "fit_na": 5}
+
+
+def _order(lo: int):
+    """Parser of ``fit_nb`` / ``fit_na``: an integer in ``[lo, ORDER_MAX]`` or ``"auto"``."""
+    def parse(value, where: str):
+        if value == "auto":
+            return value
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= ORDER_MAX:
+            raise ConfigError(f"{where} must be \"auto\" or an integer in [{lo}, {ORDER_MAX}], "
+                              f"got {value!r}")
+        return int(value)
+    return parse
 
 
 @dataclass(frozen=True)
@@ -30,8 +47,13 @@ class IdentifyOptions(Options):
     lpm_order: int = option(2, lo=0, hi=10)
     h1_nperseg: int = option(16384, lo=16, hi=2**24)
     h1_window: str = option("hann")
-    fit_nb: int = option(5, lo=1, hi=40)
-    fit_na: int = option(5, lo=2, hi=40)
+    #: numerator / denominator degree, or "auto": from the resonances found in the FRF
+    fit_nb: int | str = option("auto", kind="custom", parse=_order(1))
+    fit_na: int | str = option("auto", kind="custom", parse=_order(2))
+    #: "auto" orders: most resonant modes a fit may hold
+    fit_modes_max: int = option(12, lo=1, hi=19)
+    #: a fit fails when its misfit beyond the lines' 3-sigma noise exceeds this [dB]
+    fit_error_max_db: float = option(3.0, lo=0.0, lo_open=True, hi=200.0)
     fit_f_min_hz: float = option(10.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
     fit_f_max_hz: float = option(300.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
     fit_weight: str = option("variance", choices=("variance", "coherence", "none"))
@@ -41,6 +63,8 @@ class IdentifyOptions(Options):
     uncertainty_against: str = option("models", choices=("models", "frf"))
     uncertainty_order: int = option(2, lo=1, hi=20)
     uncertainty_n_peaks: int = option(2, lo=0, hi=20)
+    #: smallest |W_m| on the reliable lines (a weight never claims a model better than this)
+    uncertainty_floor: float = option(0.05, lo=0.0, lo_open=True, hi=10.0)
     #: of the fit-band lines, the fraction with coherence >= coherence_min a record needs
     min_reliable_fraction: float = option(0.5, lo=0.0, hi=1.0)
 
@@ -54,10 +78,15 @@ class IdentifyOptions(Options):
         if not self.f_min_hz < self.fit_f_min_hz < self.fit_f_max_hz <= self.f_max_hz:
             bad("f_min_hz, fit_f_min_hz, fit_f_max_hz, f_max_hz: need "
                 "f_min_hz < fit_f_min_hz < fit_f_max_hz <= f_max_hz")
-        if self.fit_nb > self.fit_na + 2:
+        auto = "auto" in (self.fit_nb, self.fit_na)
+        if auto and self.fit_nb != self.fit_na:
+            bad(f"fit_nb = {self.fit_nb!r}, fit_na = {self.fit_na!r}: give both orders or "
+                "set both to \"auto\"")
+        if not auto and self.fit_nb > self.fit_na + 2:
             bad(f"fit_nb = {self.fit_nb}, fit_na = {self.fit_na}: not a proper model structure "
                 "(need fit_nb <= fit_na + 2)")
-        n_par = self.fit_nb + self.fit_na + 1
+        na = 2 * self.fit_modes_max + 2 if auto else self.fit_na
+        n_par = (na if auto else self.fit_nb) + na + 1
         if self.fit_max_lines < 2 * n_par:
             bad(f"fit_max_lines = {self.fit_max_lines} must be >= {2 * n_par} "
                 f"(twice the {n_par} parameters of the fit)")

@@ -207,7 +207,8 @@ class _LogError:
 def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=None,
            f_min_hz: float | None = None, f_max_hz: float | None = None,
            delay_s: float = 0.0, n_sk: int = 20, sk_tol: float = 1e-8,
-           refine: bool = True, max_nfev: int = 40, max_lines: int | None = 2000):
+           refine: bool = True, max_nfev: int = 40, max_lines: int | None = 2000,
+           poles0=None):
     """Fit a continuous-time transfer function ``B(s)/A(s)`` to FRF data.
 
     Parameters
@@ -241,6 +242,9 @@ def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=Non
         If more lines are weighted, every ``ceil(n / max_lines)``-th is used
         (no averaging, so no smoothing bias at the resonances). Default 2000;
         None uses all.
+    poles0 : array_like of complex, shape (na,), optional
+        Starting poles [rad/s] (complex ones with their conjugates) instead of the SK
+        iterations, e.g. a previous fit's poles and one more pair.
 
     Returns
     -------
@@ -306,9 +310,18 @@ def fit_tf(freq_hz, H, *, nb: int = DEFAULT_NB, na: int = DEFAULT_NA, weight=Non
     delay_phase = np.exp(-1j * omega * delay_s)
     Hc = H / delay_phase  # data with the known delay removed
 
-    b_sk, a_sk, info = _sk(x, Hc, w, nb, na, n_sk, sk_tol)
-    sk_poles = np.roots(a_sk[::-1]) * omega0
-    reals, pairs = _split_poles(np.roots(a_sk[::-1]))
+    if poles0 is None:
+        b_sk, a_sk, info = _sk(x, Hc, w, nb, na, n_sk, sk_tol)
+        sk_poles = np.roots(a_sk[::-1]) * omega0
+        reals, pairs = _split_poles(np.roots(a_sk[::-1]))
+    else:
+        sk_poles = np.asarray(poles0, dtype=complex)
+        if sk_poles.shape != (na,):
+            raise ValueError(f"poles0 must hold na = {na} poles, got {sk_poles.size}")
+        info = {"sk_iterations": 0, "sk_cond": np.nan}
+        reals, pairs = _split_poles(sk_poles / omega0)
+        if len(reals) + 2 * len(pairs) != na:
+            raise ValueError("poles0 must hold each complex pole with its conjugate")
     a_desc = _den_from_factors(reals, pairs)
     b_asc = _numerator_ls(x, H, w, nb, a_desc, delay_phase)
 
