@@ -30,8 +30,9 @@ ORDER_TOL_DB = 1.0
 ORDER_GAIN = 0.7
 #: a real pole below this fraction of fit_f_min_hz is no high-pass the data show (s ~ 0)
 REAL_POLE_MIN = 0.01
-#: a complex pair above this damping ratio is background, not a mode
-ZETA_MODE_MAX = 0.3
+#: a complex pair at or above this damping ratio is background (the smooth part of the
+#: response), not a mode
+ZETA_MODE_MAX = 0.1
 #: coverage factor of the FRF's standard deviation in the one-configuration weight
 SIGMA_COVERAGE = 2.0
 
@@ -100,27 +101,65 @@ def _fit(freq, H, w, nb, na, opts: IdentifyOptions, poles0=None):
                   max_lines=opts.fit_max_lines, poles0=poles0)
 
 
+def _plausible(G, opts: IdentifyOptions) -> bool:
+    """No real pole on s ~ 0 and no lightly damped pair outside the fit band (where the
+    data say nothing about it)."""
+    if not _check_real_poles(G, "", opts):
+        return False
+    f_m, z_m = modal_parameters(G)
+    outside = (f_m < opts.fit_f_min_hz) | (f_m > opts.fit_f_max_hz)
+    return not np.any(outside & (z_m < ZETA_MODE_MAX))
+
+
+def _pair(f_hz, zeta):
+    w0 = 2 * np.pi * f_hz
+    p = w0 * (-zeta + 1j * np.sqrt(1 - zeta * zeta))
+    return [p, np.conj(p)]
+
+
+def _best_fit(freq, H, w, na, opts: IdentifyOptions, starts):
+    """The plausible fit of order ``na`` of least cost over the starting poles ``starts``
+    (None: SK iterations); ``None`` when none is plausible."""
+    best = None
+    for poles0 in starts:
+        try:
+            G, info = _fit(freq, H, w, na, na, opts, poles0=poles0)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        if _plausible(G, opts) and (best is None or info["cost"] < best[1]["cost"]):
+            best = (G, info)
+    return best
+
+
 def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
     """Orders from the data (see the module docstring): ``(G, nb, na)``."""
-    peaks = find_resonances(freq[use], H[use], rel_sigma=rel_sigma[use])
-    m = int(np.clip(len(peaks), 1, opts.fit_modes_max))
-    n_lines = None
+    fu = freq[use & (w > 0)]
+    peaks = [p for p in find_resonances(fu, H[use & (w > 0)], rel_sigma=rel_sigma[use & (w > 0)])
+             if not p.zeta_hp >= ZETA_MODE_MAX][:opts.fit_modes_max]
+    m = max(1, len(peaks))
+    modal = [q for p in peaks for q in _pair(p.freq_hz, p.zeta_hp if np.isfinite(p.zeta_hp)
+                                                         else 0.005)]
+    if not peaks:
+        modal = _pair(np.sqrt(fu[0] * fu[-1]), 0.05)
+    lo, hi = -2 * np.pi * fu[0] / 3, -2 * np.pi * fu[-1] * 2
+    background = {0: [], 1: [hi], 2: [lo, hi]}
     best = None
     for k in (0, 1, 2):
         na = 2 * m + k
-        try:
-            G, info = _fit(freq, H, w, na, na, opts)
-        except (ValueError, np.linalg.LinAlgError):
+        got = _best_fit(freq, H, w, na, opts, (np.array(modal + background[k]),))
+        if got is None:
             continue
-        n_lines = info["n_lines"]
-        if not _check_real_poles(G, "", opts):
-            continue
-        n = 2 * n_lines
+        G, info = got
+        n = 2 * info["n_lines"]
         bic = n * np.log(max(info["cost"], 1e-300)) + (2 * na + 1) * np.log(n)
         if best is None or bic < best[0]:
             best = (bic, G, na, info["cost"])
+    if best is None or _misfit(best[1], freq, H, rel_sigma, use)[1].max() > ORDER_TOL_DB:
+        got = _best_fit(freq, H, w, 2 * m + 2, opts, (None,))  # SK's own start
+        if got is not None and (best is None or got[1]["cost"] < best[3]):
+            best = (None, got[0], 2 * m + 2, got[1]["cost"])
     if best is None:
-        raise ValueError("no model order between 2 and 2 m + 2 could be fitted")
+        raise ValueError(f"no plausible model of {m} modes and 0-2 background poles")
     _, G, na, cost = best
     while _modes(G, opts)[0].size < opts.fit_modes_max:
         _, excess = _misfit(G, freq, H, rel_sigma, use)
@@ -128,19 +167,11 @@ def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
             break
         f_star = freq[use][int(np.argmax(excess))]
         zeta0 = half_power_zeta(freq[use], np.abs(H[use]), int(np.argmax(excess)))
-        w0 = 2 * np.pi * f_star
-        z0 = zeta0 if np.isfinite(zeta0) else 0.01
-        pair = w0 * (-z0 + 1j * np.sqrt(1 - z0 * z0))
-        tried = []
-        for poles0 in (np.concatenate((G.poles(), [pair, np.conj(pair)])), None):
-            try:
-                tried.append(_fit(freq, H, w, na + 2, na + 2, opts, poles0=poles0))
-            except (ValueError, np.linalg.LinAlgError):
-                continue
-        tried = [(Gt, it) for Gt, it in tried if _check_real_poles(Gt, "", opts)]
-        if not tried:
+        pair = _pair(f_star, zeta0 if zeta0 < ZETA_MODE_MAX else 0.005)
+        got = _best_fit(freq, H, w, na + 2, opts, (np.concatenate((G.poles(), pair)), None))
+        if got is None:
             break
-        G_new, info = min(tried, key=lambda t: t[1]["cost"])
+        G_new, info = got
         if info["cost"] >= ORDER_GAIN * cost:
             break
         G, na, cost = G_new, na + 2, info["cost"]
