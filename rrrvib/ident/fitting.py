@@ -32,7 +32,10 @@ ORDER_GAIN = 0.7
 REAL_POLE_MIN = 0.01
 #: a complex pair at or above this damping ratio is background (the smooth part of the
 #: response), not a mode
-ZETA_MODE_MAX = 0.1
+ZETA_MODE_MAX = 0.2
+#: relative standard deviation of the best line the variance weight assumes (a noise-free
+#: estimate's variance is rounding, and would give a few lines all the weight)
+REL_SIGMA_MIN = 1e-4
 #: coverage factor of the FRF's standard deviation in the one-configuration weight
 SIGMA_COVERAGE = 2.0
 
@@ -117,6 +120,11 @@ def _pair(f_hz, zeta):
     return [p, np.conj(p)]
 
 
+def _zeta0(zeta_hp: float) -> float:
+    """Starting damping ratio of a pair: the half-power estimate, 0.005 when unresolved."""
+    return float(np.clip(zeta_hp, 1e-4, 0.5)) if np.isfinite(zeta_hp) else 0.005
+
+
 def _best_fit(freq, H, w, na, opts: IdentifyOptions, starts):
     """The plausible fit of order ``na`` of least cost over the starting poles ``starts``
     (None: SK iterations); ``None`` when none is plausible."""
@@ -134,11 +142,10 @@ def _best_fit(freq, H, w, na, opts: IdentifyOptions, starts):
 def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
     """Orders from the data (see the module docstring): ``(G, nb, na)``."""
     fu = freq[use & (w > 0)]
-    peaks = [p for p in find_resonances(fu, H[use & (w > 0)], rel_sigma=rel_sigma[use & (w > 0)])
-             if not p.zeta_hp >= ZETA_MODE_MAX][:opts.fit_modes_max]
+    peaks = find_resonances(fu, H[use & (w > 0)], rel_sigma=rel_sigma[use & (w > 0)])
+    peaks = sorted(peaks, key=lambda p: -p.prominence_db)[:opts.fit_modes_max]
     m = max(1, len(peaks))
-    modal = [q for p in peaks for q in _pair(p.freq_hz, p.zeta_hp if np.isfinite(p.zeta_hp)
-                                                         else 0.005)]
+    modal = [q for p in peaks for q in _pair(p.freq_hz, _zeta0(p.zeta_hp))]
     if not peaks:
         modal = _pair(np.sqrt(fu[0] * fu[-1]), 0.05)
     lo, hi = -2 * np.pi * fu[0] / 3, -2 * np.pi * fu[-1] * 2
@@ -167,7 +174,7 @@ def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
             break
         f_star = freq[use][int(np.argmax(excess))]
         zeta0 = half_power_zeta(freq[use], np.abs(H[use]), int(np.argmax(excess)))
-        pair = _pair(f_star, zeta0 if zeta0 < ZETA_MODE_MAX else 0.005)
+        pair = _pair(f_star, _zeta0(zeta0))
         got = _best_fit(freq, H, w, na + 2, opts, (np.concatenate((G.poles(), pair)), None))
         if got is None:
             break
@@ -187,8 +194,8 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
             f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
             f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
             f"(need {100 * opts.min_reliable_fraction:.0f} %)")
-    if opts.fit_weight == "variance":
-        w = frf_weight(H, var=var)
+    if opts.fit_weight == "variance":  # no line is trusted below REL_SIGMA_MIN
+        w = frf_weight(H, var=np.maximum(var, (REL_SIGMA_MIN * np.abs(H)) ** 2))
     elif opts.fit_weight == "coherence":
         w = frf_weight(H, coh=coh)
     else:

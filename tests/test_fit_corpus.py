@@ -1,0 +1,253 @@
+"""The per-configuration fit and the one-configuration uncertainty on machines nobody tuned for.
+
+The corpus (:mod:`rrrvib.testing.corpus`) gives the truth: modes and damping ratios of a modal
+structure and its exact sampled (zero-order-hold) frequency response. The FRFs fitted here are
+that truth plus complex Gaussian noise of a stated size, or the average over the periods of a
+simulated multisine record; the fit does not know the structure.
+
+A damping ratio counts as resolved by the lines where the half-power band ``2 zeta f`` spans at
+least ``RESOLVED_LINES`` line spacings (rrrvib.ident.resonances).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rrrvib.ident.errors import IdentificationError
+from rrrvib.ident.fitting import _fit_config, _identify_axis
+from rrrvib.ident.options import IdentifyOptions
+from rrrvib.ident.resonances import RESOLVED_LINES
+from rrrvib.ident.uncertainty import frequency_response
+from rrrvib.testing.corpus import SAMPLE_RATES_HZ, make_case, random_model
+
+N_MODELS = 20
+
+
+class _Done:
+    """A finished fit, as ``identify`` hands the futures of its worker to ``_identify_axis``."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        return self.value
+
+
+def _lines(fs_hz, period):
+    """The excited lines of the corpus' default multisine band, 20 Hz to 0.45 fs."""
+    k = np.arange(int(np.ceil(20.0 * period / fs_hz)), int(0.45 * period) + 1)
+    return k * fs_hz / period
+
+
+def _noisy(h, rel, rng):
+    """``h`` plus circular complex noise of standard deviation ``rel |h| + rel median|h| / 10``
+    (a floor keeps the anti-resonances noisy); returns the noisy FRF and its variance."""
+    sigma = rel * np.abs(h) + 0.1 * rel * np.median(np.abs(h))
+    noise = sigma / np.sqrt(2) * (rng.standard_normal(h.size) + 1j * rng.standard_normal(h.size))
+    return h + noise, sigma ** 2
+
+
+def _opts(f, **kw):
+    return IdentifyOptions(f_min_hz=0.99 * f[0], f_max_hz=f[-1], fit_f_min_hz=f[0],
+                           fit_f_max_hz=f[-1], **kw)
+
+
+def _fit(f, h, var, opts, name="case"):
+    ones = np.ones(f.size, bool)
+    return _fit_config(f, h, np.full(f.size, 0.99), var, ones, name, opts)
+
+
+def _compare(model, fit, spacing_hz):
+    """``(frequency errors, damping errors of the resolved modes)`` relative to the truth."""
+    assert fit.freq_hz.size == model.freq_hz.size, (model.freq_hz, fit.freq_hz)
+    ef = np.abs(fit.freq_hz / model.freq_hz - 1)
+    resolved = 2 * model.zeta * model.freq_hz >= RESOLVED_LINES * spacing_hz
+    ez = np.abs(fit.zeta / model.zeta - 1)[resolved]
+    return ef, ez
+
+
+@pytest.fixture(scope="module")
+def corpus_fits():
+    """Auto-order fits of N_MODELS random structures (2-8 modes in 40-400 Hz) at every corpus
+    rate, 2 % noise, 2048-sample periods."""
+    rows = []
+    for seed in range(N_MODELS):
+        fs = SAMPLE_RATES_HZ[seed % 4]
+        rng = np.random.default_rng(seed)
+        model = random_model(rng)
+        f = _lines(fs, 2048)
+        h, var = _noisy(model.frf_zoh(f, fs)[:, 0, 0], 0.02, rng)
+        rows.append((model, fs / 2048, _fit(f, h, var, _opts(f), f"seed {seed}")))
+    return rows
+
+
+def test_auto_order_recovers_every_mode_of_random_structures(corpus_fits):
+    n_modes = [m.freq_hz.size for m, _, _ in corpus_fits]
+    assert min(n_modes) <= 3 and max(n_modes) >= 7  # the corpus spans 2-8 modes
+    worst_f = worst_z = 0.0
+    for model, spacing, fit in corpus_fits:
+        ef, ez = _compare(model, fit, spacing)
+        worst_f = max(worst_f, ef.max())
+        worst_z = max(worst_z, ez.max(initial=0.0))
+        assert fit.na >= 2 * model.freq_hz.size
+    assert worst_f < 0.005, worst_f
+    assert worst_z < 0.25, worst_z
+
+
+def test_fit_quality_is_reported_and_within_the_noise(corpus_fits):
+    for _, _, fit in corpus_fits:
+        q = fit.quality()
+        # 2 % noise: about 0.17 dB per line in the median, far below the threshold
+        assert 0.05 < q["median_db"] < 0.5 and q["max_db"] >= q["median_db"]
+        assert q["excess_db"] <= IdentifyOptions().fit_error_max_db
+        assert q["modes_hz"].size == q["zeta"].size == q["zeta_hp"].size
+
+
+def test_damping_agrees_with_the_half_power_bandwidth_where_resolved(corpus_fits):
+    pairs = [(z, zh) for _, _, fit in corpus_fits for z, zh in zip(fit.zeta, fit.zeta_hp)
+             if np.isfinite(zh)]
+    assert len(pairs) >= 10
+    ratio = np.array([z / zh for z, zh in pairs])
+    # the half-power estimate from sampled lines is crude (neighbouring modes, line spacing)
+    assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
+
+
+@pytest.mark.parametrize("fs_hz", SAMPLE_RATES_HZ)
+def test_exact_frf_gives_the_modes_to_rounding(fs_hz):
+    model = random_model(np.random.default_rng(int(fs_hz)), n_modes=6)
+    f = _lines(fs_hz, 4096)
+    h = model.frf_zoh(f, fs_hz)[:, 0, 0]
+    fit = _fit(f, h, np.zeros(f.size), _opts(f))
+    ef, ez = _compare(model, fit, fs_hz / 4096)
+    assert ef.max() < 1e-4 and np.all(np.abs(fit.zeta / model.zeta - 1) < 0.01)
+    assert fit.max_db < 0.1
+
+
+def _period_average(case):
+    """FRF on the excited lines from a periodic record: DFT per period, mean over the periods,
+    variance of the mean from the period-to-period scatter."""
+    p, n_p = case.period, case.n_periods
+    U = np.fft.rfft(case.u[0, :, 0].reshape(n_p, p), axis=1)[:, case.lines]
+    Y = np.fft.rfft(case.y[0, :, 0].reshape(n_p, p), axis=1)[:, case.lines]
+    Hp = Y / U
+    h = Hp.mean(axis=0)
+    var = np.sum(np.abs(Hp - h) ** 2, axis=0) / (n_p * (n_p - 1))
+    return case.lines * case.fs_hz / p, h, var
+
+
+@pytest.mark.parametrize("seed, fs_hz, kind", [(201, 1024.0, "acceleration"),
+                                               (202, 2000.0, "velocity"),
+                                               (203, 5000.0, "displacement")])
+def test_multisine_record_with_sensor_noise(seed, fs_hz, kind):
+    case = make_case(seed, fs_hz=fs_hz, excitation="multisine", period=2048, n_samples=8 * 2048,
+                     output_kind=kind, noise_rel=0.02)
+    f, h, var = _period_average(case)
+    fit = _fit(f, h, var, _opts(f))
+    ef, ez = _compare(case.model, fit, fs_hz / 2048)
+    assert ef.max() < 0.005 and ez.max(initial=0.0) < 0.25, (ef, ez)
+
+
+def _four_modes():
+    return random_model(np.random.default_rng(7), n_modes=4, f_range_hz=(60.0, 300.0))
+
+
+def test_too_low_user_order_fails_naming_the_threshold():
+    model = _four_modes()
+    f = _lines(1000.0, 2048)
+    h = model.frf_zoh(f, 1000.0)[:, 0, 0]
+    with pytest.raises(IdentificationError, match=r"fit_error_max_db = 3") as err:
+        _fit(f, h, np.zeros(f.size), _opts(f, fit_nb=4, fit_na=4), "configuration 1 loop tip")
+    assert "configuration 1 loop tip" in str(err.value) and "fit_na" in str(err.value)
+    fit = _fit(f, h, np.zeros(f.size), _opts(f, fit_nb=8, fit_na=8))  # the right order passes
+    assert fit.freq_hz.size == 4 and fit.excess_db < 0.5
+
+
+def test_one_configuration_weight_covers_an_unmodelled_mode():
+    model = _four_modes()
+    fs = 1000.0
+    f = _lines(fs, 2048)
+    rng = np.random.default_rng(3)
+    h_true = model.frf_zoh(f, fs)[:, 0, 0]
+    h, var = _noisy(h_true, 0.01, rng)
+    # a user order that leaves out one mode, accepted by a lax threshold
+    opts = _opts(f, fit_nb=6, fit_na=6, fit_error_max_db=100.0)
+    fit = _fit(f, h, var, opts)
+    assert fit.freq_hz.size == 3
+    missing = [fk for fk in model.freq_hz if np.min(np.abs(fit.freq_hz / fk - 1)) > 0.01]
+    assert len(missing) == 1
+    coh = np.full((1, f.size), 0.99)
+    out = _identify_axis(f, h[None], coh, np.ones(f.size, bool), "tip", opts, [_Done(fit)])
+    w_m = np.abs(frequency_response(out["W_m"], f))
+    resid = np.abs(h_true / frequency_response(fit.model, f) - 1)  # against the truth
+    near = np.abs(f / missing[0] - 1) < 0.02
+    assert resid[near].max() > 0.5  # the unmodelled mode is a large model error ...
+    assert np.all(w_m[near] >= resid[near])  # ... and W_m covers it
+    assert np.all(w_m >= 0.999 * opts.uncertainty_floor)
+    assert out["fit_quality"][0]["max_db"] == out["fit_error_db"][0] > 3.0
+
+
+def test_one_configuration_weight_is_never_vacuous():
+    model = _four_modes()
+    f = _lines(2000.0, 2048)
+    h = model.frf_zoh(f, 2000.0)[:, 0, 0]
+    opts = _opts(f)
+    fit = _fit(f, h, np.zeros(f.size), opts)
+    assert fit.max_db < 0.05  # exact data, exact fit: the residual alone would give W_m ~ 0
+    out = _identify_axis(f, h[None], np.full((1, f.size), 0.99), np.ones(f.size, bool), "tip",
+                         opts, [_Done(fit)])
+    w_m = np.abs(frequency_response(out["W_m"], f))
+    assert w_m.min() >= 0.999 * opts.uncertainty_floor
+
+
+def _real_poles_hz(G):
+    p = np.asarray(G.poles())
+    return np.sort(np.abs(p[np.abs(p.imag) < 1e-9 * np.abs(p)].real)) / (2 * np.pi)
+
+
+def test_sensor_high_pass_only_where_the_data_show_one():
+    fs = 1024.0
+    model = random_model(np.random.default_rng(11), n_modes=3, f_range_hz=(40.0, 200.0))
+    period = 4096
+    k = np.arange(int(np.ceil(5.0 * period / fs)), int(0.45 * period) + 1)
+    f = k * fs / period
+    h = model.frf_zoh(f, fs)[:, 0, 0]
+    s = 2j * np.pi * f
+    corner_hz = 3.0
+    h_hp = h * s / (s + 2 * np.pi * corner_hz)  # a piezo sensor's first-order high-pass
+    opts = _opts(f)
+    fit_hp = _fit(f, h_hp, np.zeros(f.size), opts)
+    low = _real_poles_hz(fit_hp.model)
+    assert np.min(np.abs(low / corner_hz - 1)) < 0.05, low
+    fit = _fit(f, h, np.zeros(f.size), opts)
+    for got in (fit, fit_hp):
+        np.testing.assert_allclose(got.freq_hz, model.freq_hz, rtol=1e-3)
+    # without a high-pass in the data: no real pole in the band's low end or below it
+    assert np.all(_real_poles_hz(fit.model) > 0.5 * f[0]), _real_poles_hz(fit.model)
+
+
+def test_a_real_pole_collapsing_onto_s_0_is_refused():
+    from rrrvib.ident.fitting import _check_real_poles
+    import control
+
+    opts = IdentifyOptions()
+    G = control.tf([1.0, 0.0, 0.0], np.polymul([1.0, 2 * np.pi * 1e-3], [1.0, 2.0, 1e4]))
+    with pytest.raises(IdentificationError, match=r"lower \[identify\] fit_na and fit_nb"):
+        _check_real_poles(G, "configuration 1 axis y", opts)
+    ok = control.tf([1.0, 0.0, 0.0], np.polymul([1.0, 2 * np.pi * 3.0], [1.0, 2.0, 1e4]))
+    assert _check_real_poles(ok, "configuration 1 axis y", opts)
+
+
+def test_orders_auto_and_explicit_options():
+    from rrrvib.errors import ConfigError
+
+    assert IdentifyOptions().fit_na == "auto" == IdentifyOptions().fit_nb
+    assert IdentifyOptions.from_table({"fit_nb": 5, "fit_na": 5}).fit_na == 5
+    with pytest.raises(ConfigError, match=r"\[identify\] fit_na must be \"auto\" or an integer"):
+        IdentifyOptions.from_table({"fit_na": "five"})
+    with pytest.raises(ConfigError, match=r"give both orders"):
+        IdentifyOptions.from_table({"fit_na": 6})
+    with pytest.raises(ConfigError, match=r"fit_error_max_db must be"):
+        dataclasses.replace(IdentifyOptions(), fit_error_max_db=0.0)
