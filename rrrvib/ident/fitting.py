@@ -36,6 +36,10 @@ ZETA_MODE_MAX = 0.2
 #: relative standard deviation of the best line the variance weight assumes (a noise-free
 #: estimate's variance is rounding, and would give a few lines all the weight)
 REL_SIGMA_MIN = 1e-4
+#: lines of the running median of the relative standard deviation
+SIGMA_SMOOTH_LINES = 9
+#: a pair below this damping ratio is no mode of a structure (a fit to a noise spike)
+ZETA_MIN = 1e-5
 #: coverage factor of the FRF's standard deviation in the one-configuration weight
 SIGMA_COVERAGE = 2.0
 
@@ -45,8 +49,10 @@ class ConfigFit:
     """The fit of one configuration's FRF and how well it matches.
 
     ``freq_hz`` / ``zeta`` are the modes (complex pairs in the fit band with
-    ``zeta < ZETA_MODE_MAX``), ``zeta_hp`` the half-power estimate of the FRF peak at each
-    mode (NaN where the lines do not resolve it); ``max_db`` / ``median_db`` the largest and
+    ``zeta < ZETA_MODE_MAX``), ``zeta_hp`` / ``zeta_hp_fit`` the half-power estimates
+    ``(f_2 - f_1) / (2 f_0)`` of the measured and of the fitted response on the same lines at
+    the peak line nearest each mode (NaN where the lines do not resolve the half-power band:
+    the fit's damping is consistent with the FRF's bandwidth when the two agree); ``max_db`` / ``median_db`` the largest and
     median ``|20 log10 |G / H||`` on the reliable lines, ``excess_db`` the largest misfit
     beyond the lines' 3-sigma noise (what ``fit_error_max_db`` bounds); ``rel_resid``
     ``|H / G - 1|`` and ``rel_sigma`` ``sigma_H / |G|`` on every line; ``reliable`` the lines
@@ -57,6 +63,7 @@ class ConfigFit:
     freq_hz: np.ndarray
     zeta: np.ndarray
     zeta_hp: np.ndarray
+    zeta_hp_fit: np.ndarray
     max_db: float
     median_db: float
     excess_db: float
@@ -70,7 +77,8 @@ class ConfigFit:
         """Max / median dB misfit, misfit beyond the noise, orders, modes and dampings."""
         return {"max_db": self.max_db, "median_db": self.median_db,
                 "excess_db": self.excess_db, "nb": self.nb, "na": self.na,
-                "modes_hz": self.freq_hz, "zeta": self.zeta, "zeta_hp": self.zeta_hp}
+                "modes_hz": self.freq_hz, "zeta": self.zeta, "zeta_hp": self.zeta_hp,
+                "zeta_hp_fit": self.zeta_hp_fit}
 
 
 def _modes(G, opts: IdentifyOptions):
@@ -79,10 +87,25 @@ def _modes(G, opts: IdentifyOptions):
     return f_m[keep], z_m[keep]
 
 
+def _running_median(x, n: int):
+    """Median of ``x`` over ``n`` neighbouring lines (fewer at the ends)."""
+    if x.size <= 1 or n <= 1:
+        return x
+    h = n // 2
+    pad = np.pad(x, h, mode="edge")
+    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * h + 1)
+    return np.median(win, axis=1)
+
+
 def _misfit(G, freq, H, rel_sigma, use):
-    """``(dB misfit, misfit beyond 3 sigma)`` on the lines ``use``."""
-    e_db = np.abs(20 * np.log10(np.abs(frequency_response(G, freq[use]) / H[use])))
-    return e_db, np.maximum(0.0, e_db - 20 * np.log10(1 + 3 * rel_sigma[use]))
+    """``(|dB misfit|, misfit beyond the 3-sigma band)`` on the lines ``use``: the band of
+    ``|H|`` is ``[|H| (1 - 3 sigma), |H| (1 + 3 sigma)]`` (no lower end once 3 sigma >= 1)."""
+    e = 20 * np.log10(np.abs(frequency_response(G, freq[use]) / H[use]))
+    r3 = 3 * rel_sigma[use]
+    with np.errstate(divide="ignore"):
+        below = np.where(r3 < 1, -20 * np.log10(np.maximum(1 - r3, 1e-300)), np.inf)
+    allowed = np.where(e > 0, 20 * np.log10(1 + r3), below)
+    return np.abs(e), np.maximum(0.0, np.abs(e) - allowed)
 
 
 def _check_real_poles(G, name: str, opts: IdentifyOptions):
@@ -105,13 +128,13 @@ def _fit(freq, H, w, nb, na, opts: IdentifyOptions, poles0=None):
 
 
 def _plausible(G, opts: IdentifyOptions) -> bool:
-    """No real pole on s ~ 0 and no lightly damped pair outside the fit band (where the
-    data say nothing about it)."""
+    """No real pole on s ~ 0, no lightly damped pair outside the fit band (where the data say
+    nothing about it), no undamped pair."""
     if not _check_real_poles(G, "", opts):
         return False
     f_m, z_m = modal_parameters(G)
     outside = (f_m < opts.fit_f_min_hz) | (f_m > opts.fit_f_max_hz)
-    return not np.any(outside & (z_m < ZETA_MODE_MAX))
+    return not np.any(outside & (z_m < ZETA_MODE_MAX)) and not np.any(z_m < ZETA_MIN)
 
 
 def _pair(f_hz, zeta):
@@ -194,17 +217,22 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
             f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
             f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
             f"(need {100 * opts.min_reliable_fraction:.0f} %)")
+    auto = opts.fit_na == "auto"
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)
+    # a variance estimated from a few periods or segments scatters by tens of per cent: the
+    # misfit test (and the weights of "auto" orders) take its running median over the lines
+    rel_sigma = _running_median(rel_sigma, SIGMA_SMOOTH_LINES)
     if opts.fit_weight == "variance":  # no line is trusted below REL_SIGMA_MIN
-        w = frf_weight(H, var=np.maximum(var, (REL_SIGMA_MIN * np.abs(H)) ** 2))
+        v = (rel_sigma * np.abs(H)) ** 2 if auto else var
+        w = frf_weight(H, var=np.maximum(v, (REL_SIGMA_MIN * np.abs(H)) ** 2))
     elif opts.fit_weight == "coherence":
         w = frf_weight(H, coh=coh)
     else:
         w = np.ones(freq.size)
     w = np.where(coh >= opts.coherence_min, w, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)
     try:
-        if opts.fit_na == "auto":
+        if auto:
             G, nb, na = _auto_fit(freq, H, w, rel_sigma, reliable, opts)
         else:
             nb, na = opts.fit_nb, opts.fit_na
@@ -216,12 +244,14 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
         raise IdentificationError(f"{name}: fitted model is unstable (poles {np.round(poles, 1)})")
     _check_real_poles(G, name, opts)
     f_m, z_m = _modes(G, opts)
-    fr, mag = freq[reliable], np.abs(H[reliable])
-    zeta_hp = np.array([half_power_zeta(fr, mag, int(np.argmin(np.abs(fr - fk))))
-                        if fr.size else np.nan for fk in f_m])
-    e_db, excess = _misfit(G, freq, H, rel_sigma, reliable)
     g = frequency_response(G, freq)
-    fit = ConfigFit(G, f_m, z_m, zeta_hp, float(np.max(e_db)) if e_db.size else np.nan,
+    fr = freq[reliable]
+    peak = [int(np.argmin(np.abs(fr - fk))) for fk in f_m] if fr.size else []
+    zeta_hp, zeta_hp_fit = (np.array([half_power_zeta(fr, np.abs(x[reliable]), i)
+                                      for i in peak], dtype=float) for x in (H, g))
+    e_db, excess = _misfit(G, freq, H, rel_sigma, reliable)
+    fit = ConfigFit(G, f_m, z_m, zeta_hp, zeta_hp_fit,
+                    float(np.max(e_db)) if e_db.size else np.nan,
                     float(np.median(e_db)) if e_db.size else np.nan,
                     float(np.max(excess)) if excess.size else np.nan, int(nb), int(na),
                     np.abs(H / g - 1.0), np.sqrt(np.maximum(var, 0.0)) / np.abs(g), reliable)
