@@ -31,7 +31,7 @@ def refused(toml_text: str) -> str:
     ("[identify]\nh1_nperseg = 0", "[identify] h1_nperseg must be an integer in [16, 16777216]"),
     ("[identify]\nlpm_bandwidth = 0", "[identify] lpm_bandwidth must be an integer in [1, 1000]"),
     ("[identify]\nfit_max_lines = 0", "[identify] fit_max_lines must be an integer in [1, "),
-    ("[identify]\nfit_max_lines = 5", "[identify] fit_max_lines = 5 must be >= 22"),
+    ("[identify]\nfit_max_lines = 5", "[identify] fit_max_lines = 5 must be >= 106"),
     ("[validate]\nkd3_factor = inf", "[validate] kd3_factor must be a finite number in (0, 100]"),
     # silently accepted or reinterpreted before
     ('[excite]\nrecord_observer = "false"', "[excite] record_observer must be true or false"),

@@ -6,7 +6,8 @@ the half-power test, :func:`rrrvib.ident.resonances.find_resonances`) give the n
 ``m``; fits of order ``2 m + k`` (``k`` = 0, 1, 2 background poles: a sensor high-pass, the
 hold and the modes outside the band) are compared by the Bayesian information criterion;
 then, while the misfit beyond the lines' noise exceeds ``ORDER_TOL_DB``, a pair is added where
-the misfit is largest and kept when it lowers the cost. Every fit is judged on its misfit
+the misfit is largest and kept when it lowers the cost; a pair a zero cancels is dropped
+again. Every fit is judged on its misfit
 (``fit_error_max_db``) and on its real poles (none may collapse onto s = 0).
 """
 
@@ -28,6 +29,8 @@ from .uncertainty import (bounding_weight, frequency_response, multiplicative_un
 ORDER_TOL_DB = 1.0
 #: an added pair is kept when the weighted cost falls below this fraction of the previous one
 ORDER_GAIN = 0.7
+#: a pair with a zero nearer than this many |Re p| is cancelled (no resonance in the data)
+CANCEL_RATIO = 1.0
 #: a real pole below this fraction of fit_f_min_hz is no high-pass the data show (s ~ 0)
 REAL_POLE_MIN = 0.01
 #: a complex pair at or above this damping ratio is background (the smooth part of the
@@ -205,6 +208,28 @@ def _auto_fit(freq, H, w, rel_sigma, use, opts: IdentifyOptions):
         if info["cost"] >= ORDER_GAIN * cost:
             break
         G, na, cost = G_new, na + 2, info["cost"]
+    return _drop_cancelled(freq, H, w, G, na, cost, opts)
+
+
+def _drop_cancelled(freq, H, w, G, na, cost, opts: IdentifyOptions):
+    """Refit without each pair a zero pair cancels (a zero closer to the pole than its
+    damping ``|Re p|``: no resonance of the data), kept when the cost stays within
+    ``1 / ORDER_GAIN``; ``(G, nb, na)``."""
+    while na > 2:
+        p = np.asarray(G.poles())
+        z = np.asarray(G.zeros())
+        upper = p[p.imag > 0]
+        if not z.size or not upper.size:
+            break
+        ratio = np.array([np.min(np.abs(z - q)) / abs(q.real) for q in upper])
+        if ratio.min() >= CANCEL_RATIO:
+            break
+        q = upper[int(np.argmin(ratio))]
+        keep = p[np.abs(p - q) * np.abs(p - np.conj(q)) > 0]
+        got = _best_fit(freq, H, w, na - 2, opts, (keep,)) if keep.size == na - 2 else None
+        if got is None or got[1]["cost"] > cost / ORDER_GAIN:
+            break
+        G, na, cost = got[0], na - 2, got[1]["cost"]
     return G, na, na
 
 
