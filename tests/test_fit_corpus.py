@@ -258,3 +258,20 @@ def test_orders_auto_and_explicit_options():
         IdentifyOptions.from_table({"fit_na": 6})
     with pytest.raises(ConfigError, match=r"fit_error_max_db must be"):
         dataclasses.replace(IdentifyOptions(), fit_error_max_db=0.0)
+
+
+@pytest.mark.parametrize("seed, fs_hz, n_samples", [(303, 2000.0, 16384), (305, 1000.0, 8192)])
+def test_random_record_through_the_local_polynomial_estimate(seed, fs_hz, n_samples):
+    from rrrvib.signal import frf_lpm
+
+    case = make_case(seed, fs_hz=fs_hz, excitation="random", period=None, n_samples=n_samples,
+                     noise_rel=0.01)
+    opts = IdentifyOptions(f_min_hz=15.0, f_max_hz=0.45 * fs_hz, fit_f_min_hz=20.0,
+                           fit_f_max_hz=0.45 * fs_hz)
+    f, H, coh, var = frf_lpm(case.u[0, :, 0], case.y[0, :, 0], fs_hz,
+                             bandwidth=opts.lpm_bandwidth, order=opts.lpm_order,
+                             f_min_hz=opts.f_min_hz, f_max_hz=opts.f_max_hz)
+    band = (f >= opts.fit_f_min_hz) & (f <= opts.fit_f_max_hz)
+    fit = _fit_config(f, H, coh, var, band, "case", opts)
+    ef, ez = _compare(case.model, fit, fs_hz / n_samples)
+    assert ef.max() < 0.005 and ez.max(initial=0.0) < 0.25, (ef, ez)

@@ -248,9 +248,10 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
     # a variance estimated from a few periods or segments scatters by tens of per cent: the
     # misfit test (and the weights of "auto" orders) take its running median over the lines
     rel_sigma = _running_median(rel_sigma, SIGMA_SMOOTH_LINES)
-    if opts.fit_weight == "variance":  # no line is trusted below REL_SIGMA_MIN
-        v = (rel_sigma * np.abs(H)) ** 2 if auto else var
-        w = frf_weight(H, var=np.maximum(v, (REL_SIGMA_MIN * np.abs(H)) ** 2))
+    if opts.fit_weight == "variance" and auto:  # 1 / sigma_rel, no line below REL_SIGMA_MIN
+        w = frf_weight(np.ones(freq.size), var=np.maximum(rel_sigma, REL_SIGMA_MIN) ** 2)
+    elif opts.fit_weight == "variance":
+        w = frf_weight(H, var=np.maximum(var, (REL_SIGMA_MIN * np.abs(H)) ** 2))
     elif opts.fit_weight == "coherence":
         w = frf_weight(H, coh=coh)
     else:
@@ -286,7 +287,8 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
             f"{name}: the fit (nb = {nb}, na = {na}, {f_m.size} modes) misses the FRF by "
             f"{fit.excess_db:.1f} dB beyond its noise at {at:.4g} Hz, more than [identify] "
             f"fit_error_max_db = {opts.fit_error_max_db:g}: raise fit_na and fit_nb (or set "
-            "both to \"auto\"), or narrow fit_f_min_hz .. fit_f_max_hz")
+            "both to \"auto\"), narrow fit_f_min_hz .. fit_f_max_hz, or record longer "
+            f"(the lines are {np.median(np.diff(freq)):.3g} Hz apart)")
     return fit
 
 
