@@ -31,7 +31,7 @@ def refused(toml_text: str) -> str:
     ("[identify]\nh1_nperseg = 0", "[identify] h1_nperseg must be an integer in [16, 16777216]"),
     ("[identify]\nlpm_bandwidth = 0", "[identify] lpm_bandwidth must be an integer in [1, 1000]"),
     ("[identify]\nfit_max_lines = 0", "[identify] fit_max_lines must be an integer in [1, "),
-    ("[identify]\nfit_max_lines = 5", "[identify] fit_max_lines = 5 must be >= 106"),
+    ("[identify]\nfit_max_lines = 5", "[identify] fit_max_lines = 5 must be >= 22"),
     ("[validate]\nkd3_factor = inf", "[validate] kd3_factor must be a finite number in (0, 100]"),
     # silently accepted or reinterpreted before
     ('[excite]\nrecord_observer = "false"', "[excite] record_observer must be true or false"),
@@ -135,7 +135,7 @@ def test_every_committed_config_parses_and_default_toml_holds_the_defaults():
     from pathlib import Path
 
     from rrrvib.config import load_config
-    from rrrvib.ident.options import TWIN_FIT_ORDERS, IdentifyOptions
+    from rrrvib.ident.options import IdentifyOptions
     from rrrvib.robot.params import TwinParams
     from rrrvib.specs import Specs
     from rrrvib.synth.options import SynthOptions
@@ -145,9 +145,7 @@ def test_every_committed_config_parses_and_default_toml_holds_the_defaults():
     for path in sorted(root.glob("*.toml")):
         check_config(load_config(path)[0])
     cfg = load_config(root / "default.toml")[0]
-    # the twin's fit orders are written out; the built-in default takes them from the data
-    assert IdentifyOptions.from_config(cfg) == IdentifyOptions(**TWIN_FIT_ORDERS)
-    for cls in (SynthOptions, Specs, ValidateOptions):
+    for cls in (IdentifyOptions, SynthOptions, Specs, ValidateOptions):
         assert cls.from_config(cfg) == cls(), cls.TABLE
     assert TwinParams.from_config(cfg) == TwinParams()
 

@@ -51,6 +51,7 @@ def _noisy(h, rel, rng):
 
 
 def _opts(f, **kw):
+    kw = {"fit_nb": "auto", "fit_na": "auto", **kw}
     return IdentifyOptions(f_min_hz=0.99 * f[0], f_max_hz=f[-1], fit_f_min_hz=f[0],
                            fit_f_max_hz=f[-1], **kw)
 
@@ -239,7 +240,7 @@ def test_a_real_pole_collapsing_onto_s_0_is_refused():
     from rrrvib.ident.fitting import _check_real_poles
     import control
 
-    opts = IdentifyOptions()
+    opts = IdentifyOptions()  # fit_f_min_hz 10 Hz: 0.1 Hz is the lowest real pole
     G = control.tf([1.0, 0.0, 0.0], np.polymul([1.0, 2 * np.pi * 1e-3], [1.0, 2.0, 1e4]))
     with pytest.raises(IdentificationError, match=r"lower \[identify\] fit_na and fit_nb"):
         _check_real_poles(G, "configuration 1 axis y", opts)
@@ -250,8 +251,12 @@ def test_a_real_pole_collapsing_onto_s_0_is_refused():
 def test_orders_auto_and_explicit_options():
     from rrrvib.errors import ConfigError
 
-    assert IdentifyOptions().fit_na == "auto" == IdentifyOptions().fit_nb
-    assert IdentifyOptions.from_table({"fit_nb": 5, "fit_na": 5}).fit_na == 5
+    assert IdentifyOptions().fit_na == 5 == IdentifyOptions().fit_nb  # the twin's
+    imported = IdentifyOptions.from_table({"coherence_min": 0.5}, source="import")
+    assert imported.fit_na == "auto" == imported.fit_nb and imported.coherence_min == 0.5
+    assert IdentifyOptions.from_table(None, source="import").fit_nb == "auto"
+    given = IdentifyOptions.from_table({"fit_nb": 7, "fit_na": 8}, source="import")
+    assert (given.fit_nb, given.fit_na) == (7, 8)  # the user's orders are honoured
     with pytest.raises(ConfigError, match=r"\[identify\] fit_na must be \"auto\" or an integer"):
         IdentifyOptions.from_table({"fit_na": "five"})
     with pytest.raises(ConfigError, match=r"give both orders"):
@@ -267,7 +272,7 @@ def test_random_record_through_the_local_polynomial_estimate(seed, fs_hz, n_samp
     case = make_case(seed, fs_hz=fs_hz, excitation="random", period=None, n_samples=n_samples,
                      noise_rel=0.01)
     opts = IdentifyOptions(f_min_hz=15.0, f_max_hz=0.45 * fs_hz, fit_f_min_hz=20.0,
-                           fit_f_max_hz=0.45 * fs_hz)
+                           fit_f_max_hz=0.45 * fs_hz, fit_nb="auto", fit_na="auto")
     f, H, coh, var = frf_lpm(case.u[0, :, 0], case.y[0, :, 0], fs_hz,
                              bandwidth=opts.lpm_bandwidth, order=opts.lpm_order,
                              f_min_hz=opts.f_min_hz, f_max_hz=opts.f_max_hz)

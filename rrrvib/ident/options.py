@@ -12,9 +12,9 @@ from ..options import Options, option
 FREQ_MAX_HZ = 1e6
 #: largest fit order
 ORDER_MAX = 40
-#: the RRR twin's fit orders ("sensor high-pass + two modes"), written out in
-#: configs/default.toml; the built-in default counts the resonances in the data ("auto")
-TWIN_FIT_ORDERS = {"fit_nb": 5, "fit_na": 5}
+#: what imported data (``excite`` source "import") take for keys its configuration leaves
+#: out: orders from the resonances in the data instead of the twin's structure
+IMPORT_DEFAULTS = {"fit_nb": "auto", "fit_na": "auto"}
 
 
 def _order(lo: int):
@@ -47,9 +47,10 @@ class IdentifyOptions(Options):
     lpm_order: int = option(2, lo=0, hi=10)
     h1_nperseg: int = option(16384, lo=16, hi=2**24)
     h1_window: str = option("hann")
-    #: numerator / denominator degree, or "auto": from the resonances found in the FRF
-    fit_nb: int | str = option("auto", kind="custom", parse=_order(1))
-    fit_na: int | str = option("auto", kind="custom", parse=_order(2))
+    #: numerator / denominator degree (the twin's "sensor high-pass + two modes"), or "auto":
+    #: from the resonances found in the FRF (the default for imported data, IMPORT_DEFAULTS)
+    fit_nb: int | str = option(5, kind="custom", parse=_order(1))
+    fit_na: int | str = option(5, kind="custom", parse=_order(2))
     #: "auto" orders: most resonant modes a fit may hold
     fit_modes_max: int = option(12, lo=1, hi=19)
     #: a fit fails when its misfit beyond the lines' 3-sigma noise exceeds this [dB]
@@ -67,6 +68,20 @@ class IdentifyOptions(Options):
     uncertainty_floor: float = option(0.05, lo=0.0, lo_open=True, hi=10.0)
     #: of the fit-band lines, the fraction with coherence >= coherence_min a record needs
     min_reliable_fraction: float = option(0.5, lo=0.0, hi=1.0)
+
+    @classmethod
+    def from_table(cls, table, source: str = "twin"):
+        """The options of the ``[identify]`` table; for data of ``source`` "import" the keys
+        the table leaves out take :data:`IMPORT_DEFAULTS`."""
+        if source == "import" and (table is None or isinstance(table, dict)):
+            table = {**{k: v for k, v in IMPORT_DEFAULTS.items() if k not in (table or {})},
+                     **(table or {})}
+        return super().from_table(table)
+
+    @classmethod
+    def from_config(cls, cfg: dict, source: str = "twin"):
+        """The options of a whole parsed configuration for data of ``source``."""
+        return cls.from_table(cfg.get(cls.TABLE), source)
 
     def check(self) -> None:
         def bad(msg):

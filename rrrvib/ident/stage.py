@@ -29,7 +29,7 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     """Identify the excitation dataset ``art`` and write the identify artifact ``output``."""
     from .identify import identify  # python-control, scipy: imported when the stage runs
 
-    opts = IdentifyOptions.from_config(cfg)
+    opts = IdentifyOptions.from_config(cfg, source=str(art.get("excite/@source")))
     check_output(output, force, [art.path])
     fig_dir = Path(output).parent / "figures"
     if plots:  # a figures path that cannot be a directory fails now, not after the write
