@@ -260,7 +260,7 @@ def test_orders_auto_and_explicit_options():
     with pytest.raises(ConfigError, match=r"\[identify\] fit_na must be \"auto\" or an integer"):
         IdentifyOptions.from_table({"fit_na": "five"})
     with pytest.raises(ConfigError, match=r"give both orders"):
-        IdentifyOptions.from_table({"fit_na": 6})
+        IdentifyOptions.from_table({"fit_na": 6}, source="import")
     with pytest.raises(ConfigError, match=r"fit_error_max_db must be"):
         dataclasses.replace(IdentifyOptions(), fit_error_max_db=0.0)
 

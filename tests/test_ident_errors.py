@@ -37,4 +37,5 @@ def test_the_first_failing_fit_in_configuration_order():
     with pytest.raises(IdentificationError, match="configuration 1 axis y: coherence too low"):
         identify(_data(["noise", "noise"]), IdentifyOptions())
     with pytest.raises(IdentificationError, match="configuration 2 axis y: coherence too low"):
-        identify(_data(["plant", "noise"]), IdentifyOptions())
+        # orders from the data: the plant has no sensor high-pass for the twin's 5 / 5 to fit
+        identify(_data(["plant", "noise"]), IdentifyOptions(fit_nb="auto", fit_na="auto"))
