@@ -329,7 +329,7 @@ def test_identify_unidentifiable(chain, tmp_path, out_dir, case):
 def test_identify_unstable_fit(chain, out_dir, monkeypatch):
     """The fit's pole parametrisation is stable by construction, so no file can make it
     unstable: the fit is replaced by one with its poles mirrored into the right half-plane."""
-    import rrrvib.ident.identify as ident
+    import rrrvib.ident.fitting as ident
 
     real_fit = ident.fit_tf
 
