@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import control
 
+from ..options import AUTO
 from .errors import IdentificationError
 from .options import IdentifyOptions
 from .resonances import find_resonances, half_power_zeta
@@ -242,7 +243,7 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
             f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
             f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
             f"(need {100 * opts.min_reliable_fraction:.0f} %)")
-    auto = opts.fit_na == "auto"
+    auto = opts.fit_na == AUTO
     with np.errstate(divide="ignore", invalid="ignore"):
         rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)
     # a variance estimated from a few periods or segments scatters by tens of per cent: the

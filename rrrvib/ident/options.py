@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from ..errors import ConfigError
-from ..options import Options, option
+from ..options import AUTO, Options, auto_option, option
 
 #: bound of every frequency key [Hz]
 FREQ_MAX_HZ = 1e6
@@ -14,19 +14,7 @@ FREQ_MAX_HZ = 1e6
 ORDER_MAX = 40
 #: what imported data (``excite`` source "import") take for keys its configuration leaves
 #: out: orders from the resonances in the data instead of the twin's structure
-IMPORT_DEFAULTS = {"fit_nb": "auto", "fit_na": "auto"}
-
-
-def _order(lo: int):
-    """Parser of ``fit_nb`` / ``fit_na``: an integer in ``[lo, ORDER_MAX]`` or ``"auto"``."""
-    def parse(value, where: str):
-        if value == "auto":
-            return value
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= ORDER_MAX:
-            raise ConfigError(f"{where} must be \"auto\" or an integer in [{lo}, {ORDER_MAX}], "
-                              f"got {value!r}")
-        return int(value)
-    return parse
+IMPORT_DEFAULTS = {"fit_nb": AUTO, "fit_na": AUTO}
 
 
 @dataclass(frozen=True)
@@ -49,8 +37,8 @@ class IdentifyOptions(Options):
     h1_window: str = option("hann")
     #: numerator / denominator degree (the twin's "sensor high-pass + two modes"), or "auto":
     #: from the resonances found in the FRF (the default for imported data, IMPORT_DEFAULTS)
-    fit_nb: int | str = option(5, kind="custom", parse=_order(1))
-    fit_na: int | str = option(5, kind="custom", parse=_order(2))
+    fit_nb: int | str = auto_option(5, kind="int", lo=1, hi=ORDER_MAX)
+    fit_na: int | str = auto_option(5, kind="int", lo=2, hi=ORDER_MAX)
     #: "auto" orders: most resonant modes a fit may hold
     fit_modes_max: int = option(12, lo=1, hi=19)
     #: a fit fails when its misfit beyond the lines' 3-sigma noise exceeds this [dB]
@@ -93,7 +81,7 @@ class IdentifyOptions(Options):
         if not self.f_min_hz < self.fit_f_min_hz < self.fit_f_max_hz <= self.f_max_hz:
             bad("f_min_hz, fit_f_min_hz, fit_f_max_hz, f_max_hz: need "
                 "f_min_hz < fit_f_min_hz < fit_f_max_hz <= f_max_hz")
-        auto = "auto" in (self.fit_nb, self.fit_na)
+        auto = AUTO in (self.fit_nb, self.fit_na)
         if auto and self.fit_nb != self.fit_na:
             bad(f"fit_nb = {self.fit_nb!r}, fit_na = {self.fit_na!r}: give both orders or "
                 "set both to \"auto\"")
