@@ -2,30 +2,40 @@
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import os
 import sys
-import warnings
-from pathlib import Path
+
+
+def _program() -> bool:
+    """Whether this process is the ``rrrvib`` program (not a caller importing the CLI)."""
+    return __name__ == "__main__" or os.path.basename(sys.argv[0]) == "rrrvib"
+
+
+def _interrupted_line() -> str:
+    command = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else ""
+    return f"rrrvib{' ' + command if command else ''}: error: interrupted; no output written"
+
+
+# First act of the program, before any other import: Ctrl-C or SIGTERM from here on ends it
+# with status 1 and one line (rrrvib.io.interrupt imports only os, signal, sys, threading).
+if _program():
+    try:
+        from .io import interrupt as _interrupt
+    except KeyboardInterrupt:  # Python's own handler, before the signals could be blocked
+        os.write(2, (_interrupted_line() + "\n").encode())
+        os._exit(1)
+    _interrupt.install_first(_interrupted_line)
+
+import contextlib  # noqa: E402
+import functools  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 # The numerical libraries run single-threaded: rrrvib's matrices are small, and one BLAS thread
 # makes every result bitwise independent of the machine's core count (SVD, eig and LU of a
 # multi-threaded BLAS reduce in a thread-dependent order). Set before numpy is imported.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
-
-
-def _program() -> bool:
-    """Whether this process is the ``rrrvib`` program (not a caller importing the CLI)."""
-    return __name__ == "__main__" or Path(sys.argv[0]).name == "rrrvib"
-
-
-if _program():  # from the first moment: Ctrl-C or SIGTERM while the libraries import
-    from .io import interrupt as _interrupt
-
-    _interrupt.install(lambda: "rrrvib{}: error: interrupted; no output written".format(
-        f" {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else ""))
 
 import click  # noqa: E402
 

@@ -73,3 +73,54 @@ def test_attack_matrix_sample(tmp_path, capsys):
     assert summary["sigkill"] == 10 and summary["sigint_sigterm"] == 10
     assert (summary["hangs"], summary["lost"], summary["bad_exit"], summary["left_behind"]) == (0, 0, 0, 0)
     assert rc == 0
+
+
+def _program(code: str, *args, cwd=None):
+    """Run ``code`` then ``rrrvib.cli`` as the program ``rrrvib args`` in a fresh interpreter."""
+    script = code + ("\nimport sys\nsys.argv = ['rrrvib', *sys.argv[1:]]\n"
+                     "from rrrvib.cli import main\nmain()\n")
+    return subprocess.run([sys.executable, "-c", script, *map(str, args)], cwd=cwd,
+                          env=attack_matrix.ENV, capture_output=True, timeout=60)
+
+
+def test_watcher_installed_before_heavy_imports():
+    """The program blocks SIGINT and SIGTERM (its watcher takes them) before it imports
+    anything but the interrupt module and what that needs: the window in which a signal gets
+    Python's default handling is the interpreter's own start-up only."""
+    code = """
+import atexit, signal, sys
+before = []
+class Spy:
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, []):
+            before.append(name)
+        return None
+sys.meta_path.insert(0, Spy)
+atexit.register(lambda: sys.stderr.write("BEFORE " + " ".join(before) + "\\n"))
+"""
+    r = _program(code, "--version")
+    assert r.returncode == 0, r.stderr
+    line = [x for x in r.stderr.decode().splitlines() if x.startswith("BEFORE")][0]
+    before = set(line.split()[1:])
+    assert before <= {"rrrvib", "rrrvib.cli", "rrrvib.io", "rrrvib.io.interrupt", "signal",
+                      "threading", "_weakrefset", "contextlib", "__future__"}, before
+
+
+def test_sigint_caught_by_python_before_the_block(tmp_path):
+    """A SIGINT that Python's own handler took just before the program blocked the signals
+    (raised as KeyboardInterrupt by ``pthread_sigmask``): status 1 and the one line, as from
+    the watcher, not a traceback."""
+    code = """
+import signal
+_mask = signal.pthread_sigmask
+def pthread_sigmask(*args):
+    _mask(*args)
+    signal.pthread_sigmask = _mask
+    raise KeyboardInterrupt
+signal.pthread_sigmask = pthread_sigmask
+"""
+    r = _program(code, "show", tmp_path / "x.h5", cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.decode().strip() == "rrrvib show: error: interrupted; no output written"
+    assert os.listdir(tmp_path) == []

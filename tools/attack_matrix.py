@@ -11,6 +11,11 @@ random moment, with an older output of the same name in place (``--force``). Not
 when afterwards the output is byte-for-byte the old one or a complete new artifact; after
 SIGINT/SIGTERM also the exit status is 1, stderr is the one "interrupted" line and no temporary
 file or created empty directory is left (SIGKILL may leave a ``.tmp``, never a broken output).
+A signal sent before the CLI's watcher is installed (``/proc/PID/status`` shows the signals not
+yet blocked: the interpreter's own start-up) may instead end the process with the signal's
+default action or Python's ``KeyboardInterrupt`` (status -SIG or 1): counted apart as
+``start_up_default_action``, still with nothing left behind and under the hang timeout. The
+children start with SIGINT and SIGTERM at their default action, as in a terminal.
 
 Bombs: small files that declare huge sizes (see :func:`bombs`); each must be refused with
 exit 1 and one line, and the peak memory of the command (``wait4`` rusage) stays below
@@ -63,21 +68,31 @@ def _handler_installed(pid: int) -> bool:
     return all(blocked >> (s - 1) & 1 for s in (signal.SIGINT, signal.SIGTERM))
 
 
+def _terminal_dispositions() -> None:
+    """SIGINT and SIGTERM at their default action in the child, as in a terminal's foreground
+    job, whatever this tool inherited (a shell without job control starts a background job
+    with SIGINT ignored; the kernel then discards a SIGINT before the CLI can block it)."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def run_cli(args, cwd: Path, signal_at_s: float | None = None, sig=None, timeout_s=HANG_S,
-            preexec=None, after_start: bool = False):
+            preexec=_terminal_dispositions, after_start: bool = False):
     """Run ``rrrvib args``; optionally send ``sig`` after ``signal_at_s`` (counted from the
     moment the CLI's signal watcher is installed if ``after_start``, i.e. past the
-    interpreter's own start-up). Returns a dict with rc, stderr, hung, the peak RSS [MB] and
-    the seconds from the signal to the exit."""
+    interpreter's own start-up). Returns a dict with rc, stderr, hung, the peak RSS [MB], the
+    seconds from the signal to the exit and whether the watcher was installed when the signal
+    was sent."""
     proc = subprocess.Popen([PY, "-m", "rrrvib.cli", *map(str, args)], cwd=cwd, env=ENV,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             preexec_fn=preexec)
-    t_sig = None
+    t_sig = watcher = None
     if sig is not None:
         t_end = time.monotonic() + timeout_s
         while after_start and not _handler_installed(proc.pid) and time.monotonic() < t_end:
             time.sleep(0.002)
         time.sleep(signal_at_s)
+        watcher = _handler_installed(proc.pid)
         t_sig = time.monotonic()
         os.kill(proc.pid, sig)  # not Popen.send_signal: its poll() would reap the child
     t0 = time.monotonic()
@@ -97,7 +112,8 @@ def run_cli(args, cwd: Path, signal_at_s: float | None = None, sig=None, timeout
     proc.stderr.close()
     return {"rc": proc.returncode, "stderr": stderr, "hung": hung,
             "rss_mb": usage.ru_maxrss / 1024.0,
-            "exit_after_signal_s": (time.monotonic() - t_sig) if t_sig else None}
+            "exit_after_signal_s": (time.monotonic() - t_sig) if t_sig else None,
+            "watcher_at_signal": watcher}
 
 
 def _manifest(d: Path, seed: int) -> Path:
@@ -176,7 +192,8 @@ def attack(target: Target, sig, at_s: float, after_start: bool = False) -> dict:
     before = _listing(target.d)
     r = run_cli(target.args, target.d, at_s, sig, after_start=after_start)
     res = {"target": target.name, "signal": signal.Signals(sig).name, "at_s": round(at_s, 3),
-           "rc": r["rc"], "hung": r["hung"], "exit_after_signal_s": r["exit_after_signal_s"]}
+           "rc": r["rc"], "hung": r["hung"], "exit_after_signal_s": r["exit_after_signal_s"],
+           "watcher_at_signal": r["watcher_at_signal"]}
     out = target.out
     if not out.exists():
         res["lost"] = "output vanished"
@@ -191,6 +208,10 @@ def attack(target: Target, sig, at_s: float, after_start: bool = False) -> dict:
     if sig != signal.SIGKILL:
         if res.get("outcome") == "new" and r["rc"] == 0:
             res["outcome"] = "finished before the signal"
+        elif not r["watcher_at_signal"] and r["rc"] in (1, -sig) and not r["hung"]:
+            # within the interpreter's own start-up, before rrrvib's first line: the default
+            # action (status -sig), or Python's KeyboardInterrupt (traceback, status 1 or -2)
+            res["start_up"] = f"rc {r['rc']}"
         elif r["rc"] != 1 or len(lines) != 1 or "interrupted" not in lines[0]:
             res["bad_exit"] = f"rc {r['rc']}: {r['stderr'][-300:]}"
         temporaries = [p for p in left if Path(p).name.startswith(".")]
@@ -359,6 +380,8 @@ def main(argv=None) -> int:
         "hangs": sum(t["hung"] for t in trials),
         "lost": sum("lost" in t for t in trials),
         "bad_exit": sum("bad_exit" in t for t in ints),
+        "before_watcher": sum(t["watcher_at_signal"] is False for t in ints),
+        "start_up_default_action": sum("start_up" in t for t in ints),
         "left_behind": sum("left_behind" in t for t in ints),
         "sigkill_stray_temporaries": sum(t.get("stray_temporaries", 0) for t in kills),
         "outcomes": {o: sum(t.get("outcome") == o for t in trials)

@@ -9,6 +9,11 @@ place afterwards, removes every temporary file and the empty directories the com
 prints one line and ends the process with :func:`os._exit` (status 1), which waits neither on
 other threads nor on ``atexit`` handlers (h5py's would need the lock a reading thread holds).
 No ``KeyboardInterrupt`` is ever raised inside a library.
+
+The module imports only ``os``, ``signal``, ``sys`` and ``threading``, so that the program can
+install the watcher as its first act (:func:`install_first`), before any heavy import: what
+it cleans up (:mod:`~rrrvib.io.atomic`, :mod:`~rrrvib.io.byproducts`) it takes from
+``sys.modules`` when it aborts; a module not imported yet has created nothing.
 """
 
 from __future__ import annotations
@@ -18,8 +23,6 @@ import os
 import signal
 import sys
 import threading
-
-from . import atomic, byproducts
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -31,14 +34,28 @@ FLUSH_WAIT_S = 0.5
 _state: dict = {"watcher": None, "stop": None, "mask": None, "message": None}
 
 
+def _loaded(name: str):
+    """The module ``rrrvib.io.<name>`` if it is imported and complete, else ``None`` (then it
+    has created no file; importing it here could wait on the import lock the main thread
+    holds)."""
+    module = sys.modules.get(f"{__package__}.{name}")
+    spec = getattr(module, "__spec__", None)
+    return None if module is None or getattr(spec, "_initializing", False) else module
+
+
 def abort(message) -> None:
     """Clean up and end the process: status 1, ``message()`` as the one line on stderr."""
-    atomic.note_interrupt()
-    atomic.commit_lock.acquire(timeout=COMMIT_WAIT_S)  # held until the process ends
     text = "interrupted"
     with contextlib.suppress(Exception):
-        atomic.remove_temporaries()
-        byproducts.remove_created_dirs()
+        atomic = _loaded("atomic")
+        if atomic is not None:
+            atomic.note_interrupt()
+            atomic.commit_lock.acquire(timeout=COMMIT_WAIT_S)  # held until the process ends
+            atomic.remove_temporaries()
+        byproducts = _loaded("byproducts")
+        if byproducts is not None:
+            byproducts.remove_created_dirs()
+    with contextlib.suppress(Exception):
         text = message()
     # what the command printed so far, unless the main thread is stuck writing it
     flusher = threading.Thread(target=lambda: sys.stdout.flush(), daemon=True)
@@ -73,6 +90,16 @@ def install(message) -> bool:
     _state.update(watcher=watcher, stop=stop)
     watcher.start()
     return True
+
+
+def install_first(message) -> None:
+    """:func:`install` as the program's first act: a SIGINT that Python's own handler caught
+    before the signals were blocked (raised as ``KeyboardInterrupt`` here, e.g. by
+    :func:`signal.pthread_sigmask`) ends the process like one taken by the watcher."""
+    try:
+        install(message)
+    except KeyboardInterrupt:
+        abort(message)
 
 
 def uninstall() -> None:
