@@ -206,17 +206,24 @@ def common_options(fn):
 
 
 def _progress(label: str):
-    """A progress callback ``(done, total)`` drawing a bar on stderr when it is a terminal."""
+    """A progress callback ``(done, total)`` drawing a bar on stderr when it is a terminal, with
+    the time left as measured (:class:`rrrvib.progress.RemainingTime`): none until enough work
+    is done to measure it."""
+    from .progress import RemainingTime, format_remaining
+
     state: dict = {}
 
     def update(done: int, total: int) -> None:
         if _QUIET or not sys.stderr.isatty():
             return
         if "bar" not in state:
-            state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
+            state["eta"] = RemainingTime()
+            state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr,
+                                             show_eta=False, item_show_func=lambda text: text)
             state["bar"].__enter__()
             state["n"] = 0
-        state["bar"].update(done - state["n"])
+        text = format_remaining(state["eta"].update(done, total))
+        state["bar"].update(done - state["n"], current_item=text)
         state["n"] = done
         if done >= total:
             state.pop("bar").__exit__(None, None, None)
