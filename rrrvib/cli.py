@@ -49,6 +49,29 @@ _INPUTS = ("excite_file", "ident_file", "synth_file", "manifest")
 _FILE_SUFFIXES = (".h5", ".hdf5", ".toml", ".csv", ".mat", ".npy", ".npz", ".json")
 
 
+class MissingInput(click.UsageError):
+    """A usage error (exit 2) shown as the one line ``rrrvib <command>: error: <file>: ...``."""
+
+    def show(self, file=None) -> None:
+        command = self.ctx.info_name if self.ctx is not None else ""
+        click.echo(f"rrrvib {command}: error: {self.message}", err=True)
+
+
+class InputFile(click.Path):
+    """An input file that must exist: a missing one is a usage error (exit 2), one line naming
+    it; what it holds is checked by the stage (exit 1)."""
+
+    def __init__(self, what: str = "file"):
+        super().__init__(dir_okay=False)
+        self.what = what
+
+    def convert(self, value, param, ctx):
+        value = super().convert(value, param, ctx)
+        if not os.path.exists(value):
+            raise MissingInput(f"{value}: {self.what} not found", ctx)
+        return value
+
+
 def _fail(stage: str, message: str) -> None:
     from .io.background import settle
     from .io.byproducts import remove_created_dirs
@@ -160,6 +183,7 @@ def stage_command(stage: str):
 
 
 _QUIET = False  # -q: nothing but errors (no summary, warnings or progress bars)
+_VERBOSE = False  # -v: the summaries add the outputs' provenance
 
 
 @contextlib.contextmanager
@@ -169,20 +193,25 @@ def _stage_summary(output, quiet: bool, verbose: bool):
     everything but errors."""
     import time
 
-    global _QUIET
+    global _QUIET, _VERBOSE
     from .io import atomic
 
-    _QUIET, start = quiet, time.perf_counter()
+    _QUIET, _VERBOSE, start = quiet, verbose, time.perf_counter()
     with open(os.devnull, "w") as devnull, \
             contextlib.redirect_stdout(devnull) if quiet else contextlib.nullcontext():
         yield
-    if quiet or not output or not Path(output).is_file():
+    if output:
+        _echo_summary(output, atomic.committed, time.perf_counter() - start)
+
+
+def _echo_summary(output, files, elapsed_s: float) -> None:
+    """Print the summary of the stage that wrote ``output`` (unless -q)."""
+    if _QUIET or not Path(output).is_file():
         return
     from .contents import stage_summary_lines
 
     try:
-        lines = stage_summary_lines(output, atomic.committed, time.perf_counter() - start,
-                                    verbose=verbose)
+        lines = stage_summary_lines(output, files, elapsed_s, verbose=_VERBOSE)
     except RrrvibError as exc:
         lines = [f"wrote {output} (no summary: {exc})"]
     click.echo("\n".join(lines))
@@ -199,7 +228,7 @@ def common_options(fn):
     fn = click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")(fn)
     fn = click.option("--force", is_flag=True, help="Overwrite an existing output file.")(fn)
     fn = click.option("--seed", type=int, default=None,
-                      help="Override the configuration's random seed.")(fn)
+                      help="Random seed.  [default: the configuration's seed]")(fn)
     fn = click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
                       help="Output HDF5 file (written atomically).")(fn)
     return fn
@@ -247,18 +276,31 @@ def main():
       run       all stages in a run directory (what `make pipeline` does)
       export    the compensator as C99 for a real-time target, the data as CSV
 
-    Exit status: 0 success, 1 failure, 2 usage error.
+    Exit status: 0 success, 1 failure, 2 usage error (also a missing input file).
+
+    \b
+    Example (the whole pipeline of the default configuration into runs/default/):
+      rrrvib run
     """
 
 
+_default_config_option = click.option(
+    "-c", "--config", "config_path", default=DEFAULT_CONFIG, show_default=True,
+    type=InputFile("configuration file"), help="Configuration file (TOML).")
+
+
 @main.command()
-@click.option("-c", "--config", "config_path", default=DEFAULT_CONFIG, show_default=True,
-              type=click.Path(dir_okay=False), help="Configuration file (TOML).")
+@_default_config_option
 @common_options
 @stage_command("excite")
 def excite(config_path, output, seed, force):
     """Inject random force at the tip in each static configuration and record the twin's
-    accelerometer, encoders and force (one record per configuration and axis)."""
+    accelerometer, encoders and force (one record per configuration and axis).
+
+    \b
+    Example:
+      rrrvib excite -c configs/default.toml -o runs/mine/excite.h5
+    """
     from .config import load_config, with_seed
     from .excite.stage import run_excite
 
@@ -267,15 +309,22 @@ def excite(config_path, output, seed, force):
 
 
 @main.command("import")
-@click.argument("manifest", type=click.Path(dir_okay=False))
-@click.option("-c", "--config", "config_path", default=None, type=click.Path(dir_okay=False),
-              help="Configuration to record for the later stages (default: built-in defaults).")
+@click.argument("manifest", type=InputFile("manifest"))
+@click.option("-c", "--config", "config_path", default=None,
+              type=InputFile("configuration file"),
+              help="Configuration to record for the later stages.  [default: the built-in "
+                   "defaults]")
 @common_options
 @stage_command("import")
 def import_(manifest, config_path, output, seed, force):
     """Turn recorded time series (text with or without a header, .mat v5/v7.3, .npy, .npz)
     listed in a TOML MANIFEST into an excitation dataset: declared inputs, outputs and loops of
-    any machine, or the RRR robot's axes; see docs/real-data.md for the manifest format."""
+    any machine, or the RRR robot's axes; see docs/real-data.md for the manifest format.
+
+    \b
+    Example:
+      rrrvib import lab/manifest.toml -c lab/robot.toml -o runs/lab/excite.h5
+    """
     from .config import load_config, parse_config, with_seed
     from .excite.stage import run_import
 
@@ -324,8 +373,8 @@ def _run_on_file(stage, input_file, config_path, seed, output, force, module, fu
 
 
 _config_option = click.option(
-    "-c", "--config", "config_path", default=None, type=click.Path(dir_okay=False),
-    help="Configuration file (default: the configuration recorded in the input).")
+    "-c", "--config", "config_path", default=None, type=InputFile("configuration file"),
+    help="Configuration file.  [default: the configuration recorded in the input]")
 
 
 def _file_command(argument: str, stage: str):
@@ -333,27 +382,37 @@ def _file_command(argument: str, stage: str):
     the common options."""
     def decorate(fn):
         fn = common_options(stage_command(stage)(fn))
-        return main.command()(click.argument(argument, type=click.Path(dir_okay=False))(
+        return main.command()(click.argument(argument, type=InputFile())(
             _config_option(fn)))
     return decorate
 
 
 @_file_command("excite_file", "identify")
 def identify(excite_file, config_path, output, seed, force):
-    """Design the yulewalk bandpass, estimate FRFs, fit models and the uncertainty weight."""
+    """Design the yulewalk bandpass, estimate FRFs, fit models and the uncertainty weight.
+
+    \b
+    Example:
+      rrrvib identify runs/default/excite.h5 -o runs/default/ident.h5
+    """
     _run_on_file("identify", excite_file, config_path, seed, output, force, ".ident.stage",
                  "run_identify", core=".ident.identify")
 
 
 @_file_command("ident_file", "synth")
 def synth(ident_file, config_path, output, seed, force):
-    """Synthesize and verify the discrete H-infinity compensator for each configured axis."""
+    """Synthesize and verify the discrete H-infinity compensator for each configured axis.
+
+    \b
+    Example:
+      rrrvib synth runs/default/ident.h5 -o runs/default/synth.h5
+    """
     _run_on_file("synth", ident_file, config_path, seed, output, force, ".synth.stage",
                  "run_synth")
 
 
 @main.command()
-@click.argument("synth_file", type=click.Path(dir_okay=False))
+@click.argument("synth_file", type=InputFile())
 @_config_option
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Write PNG figures and report/index.html next to the output.")
@@ -361,7 +420,12 @@ def synth(ident_file, config_path, output, seed, force):
 @stage_command("validate")
 def validate(synth_file, config_path, report, output, seed, force):
     """Check the compensator against every measured FRF and run the paper's experiments on
-    the twin; exits 1 if a requirement fails."""
+    the twin; exits 1 if a requirement fails.
+
+    \b
+    Example:
+      rrrvib validate runs/default/synth.h5 -o runs/default/validate.h5
+    """
     pending = _start_reading("validate", synth_file)
     from .validate.stage import check_input, run_validate
 
@@ -374,14 +438,20 @@ def validate(synth_file, config_path, report, output, seed, force):
 
 
 @main.command()
-@click.option("-c", "--config", "config_path", default=DEFAULT_CONFIG, show_default=True,
-              type=click.Path(dir_okay=False), help="Configuration file (TOML).")
+@_default_config_option
 @click.option("-d", "--dir", "run_dir", default=None, type=click.Path(file_okay=False),
-              help="Run directory (default: runs/<config name>).")
+              help="Run directory.  [default: runs/<config name>]")
 @click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
+@verbosity_options
 @stage_command("run")
 def run(config_path, run_dir):
-    """Run the stale stages of excite -> identify -> synth -> validate in a run directory."""
+    """Run the stale stages of excite -> identify -> synth -> validate in a run directory;
+    each stage that runs ends with its summary.
+
+    \b
+    Example:
+      rrrvib run -c configs/default.toml -d runs/default
+    """
     from .config import load_config
     from .pipeline import check_config, run_pipeline
 
@@ -396,12 +466,21 @@ def run(config_path, run_dir):
         raise OutputError(f"{run_dir}: cannot create the run directory: "
                           f"{exc.strerror or exc}") from None
     check_output(Path(run_dir) / "excite.h5", force=True)
-    if not run_pipeline(config_path, run_dir, echo=click.echo, progress=_progress("simulate")):
+    from .io import atomic
+
+    seen = [0]
+
+    def stage_done(output, elapsed_s):
+        _echo_summary(output, atomic.committed[seen[0]:], elapsed_s)
+        seen[0] = len(atomic.committed)
+
+    if not run_pipeline(config_path, run_dir, echo=click.echo, progress=_progress("simulate"),
+                        stage_done=stage_done):
         raise_failed()
 
 
 @main.command()
-@click.argument("synth_file", type=click.Path(dir_okay=False))
+@click.argument("synth_file", type=InputFile())
 @click.option("--c", "c_dir", default=None, type=click.Path(file_okay=False),
               help="Write C99 source, header, test harness and test vectors into this directory.")
 @click.option("--csv", "csv_dir", default=None, type=click.Path(file_okay=False),
@@ -412,7 +491,9 @@ def export(synth_file, c_dir, csv_dir, force, debug):
     """Export the compensator of a synth result as C code for a real-time target (--c DIR)
     and its data as CSV tables for spreadsheets (--csv DIR); see docs/deployment.md.
 
-    Example: rrrvib export runs/default/synth.h5 --c deploy/ --csv tables/
+    \b
+    Example:
+      rrrvib export runs/default/synth.h5 --c deploy/ --csv tables/
     """
     if c_dir is None and csv_dir is None:
         raise click.UsageError("give --c DIR, --csv DIR or both")
@@ -436,7 +517,7 @@ def _export(synth_file, out_dir, kind, force):
 
 
 @main.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=InputFile())
 @click.option("--no-arrays", is_flag=True, help="Leave out the list of datasets.")
 @click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
 @stage_command("show")
@@ -460,4 +541,4 @@ def raise_failed():
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    main(prog_name="rrrvib")

@@ -75,11 +75,14 @@ def check_config(cfg: dict) -> None:
     ValidationSetup.from_config(cfg)   # [validate], [specs], the twin, [excite]
 
 
-def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
+def run_pipeline(config_path, run_dir, *, echo=print, progress=None, stage_done=None) -> bool:
     """Run the stale stages of the pipeline on ``config_path`` in ``run_dir``; return passed.
 
     Every stage's configuration is checked (:func:`check_config`) before the first one runs.
+    ``stage_done(output, elapsed_s)``, if given, is called when a stage has written its output.
     """
+    import time
+
     from .config import load_config
     from .errors import RrrvibError
     from .excite.stage import run_excite
@@ -99,6 +102,7 @@ def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
             echo(f"{stage}: up to date ({out})")
             continue
         echo(f"{stage}: running -> {out}")
+        start = time.perf_counter()
         try:
             if stage == "excite":
                 run_excite(cfg, text, out, force=True, progress=progress)
@@ -114,6 +118,8 @@ def run_pipeline(config_path, run_dir, *, echo=print, progress=None) -> bool:
             if exc.args and str(src) not in str(exc.args[0]):
                 exc.args = (f"{stage} ({src}): {exc.args[0]}",)
             raise
+        if stage_done is not None:
+            stage_done(out, time.perf_counter() - start)
     return passed
 
 

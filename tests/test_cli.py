@@ -39,7 +39,8 @@ def test_usage_error_exit_2():
 
 def test_missing_and_invalid_config(tmp_path):
     out = tmp_path / "e.h5"
-    one_line_error(invoke("excite", "-c", tmp_path / "none.toml", "-o", out), "none.toml", "not found")
+    r = invoke("excite", "-c", tmp_path / "none.toml", "-o", out)
+    assert r.exit_code == 2 and r.output.strip().endswith("none.toml: configuration file not found")
     bad = tmp_path / "bad.toml"
     bad.write_text("seed = [1\n")
     one_line_error(invoke("excite", "-c", bad, "-o", out), "bad.toml", "not valid TOML")
@@ -64,7 +65,8 @@ def test_wrong_stage_input(tmp_path):
     junk.write_bytes(b"\x00" * 64)
     for stage in ("identify", "synth", "validate"):
         one_line_error(invoke(stage, junk, "-o", tmp_path / "o.h5"), str(junk), "not an HDF5 file")
-        one_line_error(invoke(stage, tmp_path / "missing.h5", "-o", tmp_path / "o.h5"), "not found")
+        r = invoke(stage, tmp_path / "missing.h5", "-o", tmp_path / "o.h5")
+        assert r.exit_code == 2 and r.output.strip().endswith("missing.h5: file not found")
     assert not (tmp_path / "o.h5").exists()
 
 

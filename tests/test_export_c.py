@@ -206,7 +206,6 @@ def test_bad_input_one_line_and_nothing_written(synth_file, tmp_path):
     before = _hashes(tmp_path)
     cases = [
         (("export", ident, "--c", tmp_path / "new"), "is a 'identify' artifact, expected 'synth'"),
-        (("export", tmp_path / "missing.h5", "--c", tmp_path / "new"), "file not found"),
         (("export", synth_file, "--c", out), f"{BASENAME}.h: output exists (use --force"),
         (("export", synth_file, "--csv", tmp_path / "no" / "dir"), "does not exist"),
     ]
@@ -217,6 +216,9 @@ def test_bad_input_one_line_and_nothing_written(synth_file, tmp_path):
         assert len(lines) == 1 and lines[0].startswith("rrrvib export: error: "), r.output
         assert fragment in lines[0], lines[0]
         assert _hashes(tmp_path) == before
+    r = invoke("export", tmp_path / "missing.h5", "--c", tmp_path / "new")
+    assert r.exit_code == 2 and r.output.strip().endswith("missing.h5: file not found"), r.output
+    assert _hashes(tmp_path) == before
     r = invoke("export", synth_file)
     assert r.exit_code == 2 and "give --c DIR, --csv DIR or both" in r.output
     # --force replaces the earlier file, and only the export's files are added

@@ -66,7 +66,8 @@ def tree_hashes(root):
 
 
 def expect_failure(args, watch, *fragments, code=1, command=None):
-    """Run the CLI; check one stderr line with ``fragments``, ``code``, and no change in ``watch``."""
+    """Run the CLI; check one stderr line with ``fragments``, ``code``, and no change in ``watch``
+    (``code`` 2 with no fragments: a usage error in click's words, not checked)."""
     before = {str(w): tree_hashes(w) for w in watch}
     r = invoke(*args)
     assert r.exit_code == code, r.output
@@ -74,7 +75,7 @@ def expect_failure(args, watch, *fragments, code=1, command=None):
     if args[0] != "run":   # run reports each stage it starts on stdout
         assert r.stdout == ""
     lines = r.stderr.strip().splitlines()
-    if code == 1:
+    if code == 1 or fragments:
         assert len(lines) == 1, r.stderr
         assert lines[0].startswith(f"rrrvib {command or args[0]}: error: "), lines[0]
         for frag in fragments:
@@ -228,7 +229,7 @@ def test_missing_junk_truncated_wrong_stage(chain, tmp_path, out_dir, cmd):
     watch = [out_dir, chain["config"].parent]
     out = out_dir / "out.h5"
     missing = tmp_path / "missing.h5"
-    expect_failure((cmd, missing, "-o", out, "--force"), watch, missing, "file not found")
+    expect_failure((cmd, missing, "-o", out, "--force"), watch, missing, "file not found", code=2)
     junk = tmp_path / "junk.h5"
     junk.write_text("time,force_y\n0.0,1.0\n")
     expect_failure((cmd, junk, "-o", out, "--force"), watch, junk, "not an HDF5 file")
@@ -543,7 +544,8 @@ def test_import_manifest_problems(tmp_path, out_dir, chain):
     out = out_dir / "out.h5"
     watch = [out_dir]
     gone = tmp_path / "gone.toml"
-    expect_failure(("import", gone, "-o", out, "--force"), watch, gone, "manifest not found")
+    expect_failure(("import", gone, "-o", out, "--force"), watch, gone, "manifest not found",
+                   code=2)
     expect_failure(("import", chain["excite"], "-o", out, "--force"), watch, chain["excite"],
                    "cannot read manifest")
     entry = record(tmp_path, "r.csv")
@@ -563,7 +565,7 @@ def test_import_manifest_problems(tmp_path, out_dir, chain):
 def test_run_bad_config_and_directory(tmp_path, chain):
     gone = tmp_path / "gone.toml"
     expect_failure(("run", "-c", gone, "-d", tmp_path / "r"), [tmp_path], gone,
-                   "configuration file not found")
+                   "configuration file not found", code=2)
     expect_failure(("run", "-c", chain["excite"], "-d", tmp_path / "r"), [tmp_path],
                    chain["excite"], "cannot read configuration")
     if os.path.isdir("/sys"):

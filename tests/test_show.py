@@ -144,7 +144,7 @@ def test_show_refuses_what_is_not_a_stage_file(tmp_path):
                           (ROOT / "README.md", "not an HDF5 file"),
                           (tmp_path / "none.h5", "file not found")):
         res = invoke("show", path)
-        assert res.exit_code == 1
+        assert res.exit_code == (2 if "not found" in message else 1)
         assert res.output.strip().splitlines() == [f"rrrvib show: error: {path}: {message}"
                                                    + res.output.split(message, 1)[1].strip()]
 

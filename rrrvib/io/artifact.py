@@ -294,6 +294,17 @@ def read_artifact(path, stage: str, *, check_provenance: bool = True, only=None)
     return Artifact(path, attrs, data, snapshot=snapshot)
 
 
+#: stage of an artifact -> the commands that write one (named when a command is given the
+#: output of another stage)
+MADE_BY = {"excite": ("excite", "import"), "identify": ("identify",), "synth": ("synth",),
+           "validate": ("validate",)}
+
+
+def _made_by(stage: str) -> str:
+    commands = " or ".join(f"rrrvib {c}" for c in MADE_BY.get(stage, ()))
+    return f"{commands} makes one" if commands else f"no rrrvib command makes '{stage}'"
+
+
 def _check_root(path, attrs: dict, stage: str) -> None:
     found = attrs.get("stage")
     if found is None:
@@ -301,7 +312,8 @@ def _check_root(path, attrs: dict, stage: str) -> None:
     if not isinstance(found, str):
         raise DataFormatError(f"{path}: attribute 'stage' must be text, got {type(found).__name__}")
     if found != stage:
-        raise DataFormatError(f"{path}: is a '{found}' artifact, expected '{stage}'")
+        raise DataFormatError(f"{path}: is a '{found}' artifact, expected '{stage}': "
+                              f"{_made_by(stage)}")
     version = attrs.get("format_version")
     if isinstance(version, bool) or not isinstance(version, int) or version != FORMAT_VERSION:
         raise DataFormatError(
