@@ -115,6 +115,7 @@ def _interrupt_guard(stage: str):
 
     atomic.reset_interrupt()
     byproducts.created_dirs.clear()
+    byproducts.forget_checks()
 
     def message() -> str:
         done = ", ".join(str(p) for p in atomic.committed)

@@ -163,13 +163,8 @@ def save_png(fig, path, dpi: int = 110) -> Path:
 
 def write_pngs(images, out_dir) -> list[Path]:
     """Write ``(file name, PNG bytes)`` pairs into ``out_dir``, each atomically."""
-    from .io.atomic import atomic_path
+    from .io.byproducts import write_bytes
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, png in images:
-        with atomic_path(out_dir / name, force=True) as tmp:
-            Path(tmp).write_bytes(png)
-        paths.append(out_dir / name)
-    return paths
+    return [write_bytes(out_dir / name, png) for name, png in images]

@@ -3,14 +3,19 @@
 Each is written atomically (a temporary file in the same directory, then a rename), so a
 reader never sees a truncated figure or export. They follow the main output's rule: checked
 (:func:`check_by_products`) and their directory prepared before the stage computes anything,
-replaced only with ``--force``. A by-product that fails after the stage's main file is
-complete is reported as a warning, not as a failure of the stage.
+replaced only with ``--force``, and created exclusively: a by-product checked without
+``force`` is renamed into place only if no file of its name appeared meanwhile (another command
+racing on the same directory keeps its file; this one reports "output exists"). A by-product
+that fails after the stage's main file is complete is reported as a warning, not as a failure
+of the stage. A file written here that no stage checked (a figure saved from Python) is
+replaced, as ``savefig`` would.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import warnings
 from pathlib import Path
 
@@ -18,12 +23,27 @@ from ..errors import OutputError, RrrvibError
 from .atomic import atomic_path, check_output, commit_lock
 
 __all__ = ["prepare_dir", "remove_created_dirs", "check_by_products", "by_product",
-           "write_text", "write_json", "save_figure"]
+           "may_replace", "write_text", "write_json", "write_bytes", "save_figure"]
 
 
 #: directories :func:`prepare_dir` created in this command (removed again, if still empty,
 #: when the command fails: see :func:`remove_created_dirs`)
 created_dirs: list[Path] = []
+
+#: by-products checked by :func:`check_by_products` and not written yet -> whether they may
+#: replace an existing file (the command's ``--force``)
+_checked: dict[str, bool] = {}
+
+
+def _key(path) -> str:
+    return os.path.abspath(path)
+
+
+def may_replace(path) -> bool:
+    """Whether writing the by-product ``path`` now may replace a file of that name: the
+    ``force`` it was checked with (:func:`check_by_products`; the check holds for one write),
+    ``True`` if no stage checked it."""
+    return _checked.pop(_key(path), True)
 
 
 def prepare_dir(path, what: str = "output") -> Path:
@@ -48,6 +68,11 @@ def remove_created_dirs() -> None:
             created_dirs.pop().rmdir()
 
 
+def forget_checks() -> None:
+    """Forget the by-products checked so far (start of a command)."""
+    _checked.clear()
+
+
 def check_by_products(paths, force: bool, inputs=()) -> None:
     """Refuse, before the stage computes, by-products it could not write or must not replace:
     the same rule as for the main output (:func:`~rrrvib.io.atomic.check_output`): an
@@ -55,6 +80,7 @@ def check_by_products(paths, force: bool, inputs=()) -> None:
     for path in paths:
         if Path(path).parent.is_dir():  # a directory still to be made holds nothing to replace
             check_output(path, force, inputs)
+        _checked[_key(path)] = bool(force)
 
 
 @contextlib.contextmanager
@@ -67,10 +93,15 @@ def by_product(what):
         warnings.warn(f"{what}: not written: {text}", RuntimeWarning, stacklevel=3)
 
 
-def write_text(path, text: str) -> Path:
-    with atomic_path(path, force=True) as tmp:
-        Path(tmp).write_text(text, encoding="utf-8")
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to the by-product ``path`` atomically, under its rule (:func:`may_replace`)."""
+    with atomic_path(path, force=may_replace(path)) as tmp:
+        Path(tmp).write_bytes(data)
     return Path(path)
+
+
+def write_text(path, text: str) -> Path:
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_json(path, obj, **kwargs) -> Path:
@@ -79,6 +110,6 @@ def write_json(path, obj, **kwargs) -> Path:
 
 def save_figure(fig, path, dpi: int = 110) -> Path:
     """``fig.savefig`` to ``path`` (PNG) through a temporary file; closes nothing."""
-    with atomic_path(path, force=True) as tmp:
+    with atomic_path(path, force=may_replace(path)) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
     return Path(path)

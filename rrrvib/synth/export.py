@@ -133,11 +133,12 @@ def export_mat(result, path, provenance: dict | None = None) -> Path:
     is stored as the string variables ``prov_<key>``.
     """
     from ..io.atomic import atomic_path
+    from ..io.byproducts import may_replace
 
     path = Path(path)
     data = mat_dict(result)
     data.update({f"prov_{k}": str(v) for k, v in (provenance or {}).items()})
-    with atomic_path(path, force=True) as tmp:
+    with atomic_path(path, force=may_replace(path)) as tmp:
         scipy.io.savemat(tmp, data, appendmat=False)
     return path
 
