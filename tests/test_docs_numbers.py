@@ -21,7 +21,8 @@ def test_every_marked_number_matches_its_result():
 
 def test_the_readme_default_run_paragraph_is_marked():
     """Every number of "What the default run gives" carries a marker, but the targets (20 dB,
-    2x), the error band (10-100 Hz) and the z3 force level (8 N), which are configuration."""
+    4x, 2x, 20 dB ring-down), the count of targets, the error band (10-100 Hz), the mode's
+    28 Hz name and the z3 force level (8 N), which are configuration or words."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     para = text.split("## What the default run gives", 1)[1].split("\n## ", 1)[0]
     import re
@@ -29,7 +30,7 @@ def test_the_readme_default_run_paragraph_is_marked():
     bare = re.sub(r"<!--(?:golden|run):[^>]*-->\s*[-−+]?\d+(?:\.\d+)?", "", para)
     bare = re.sub(r"`[^`]*`|\[[^\]]*\]\([^)]*\)", "", bare)  # file names, links
     left = re.findall(r"(?<![A-Za-z_\d.])\d+(?:\.\d+)?", bare)
-    assert sorted(left) == sorted(["8", "20", "2", "10", "100"]), left
+    assert sorted(left) == sorted(["8", "28", "20", "20", "4", "10", "100", "2"]), left
     assert len([m for m in docs_numbers.markers([ROOT / "README.md"]) if m[2] == "run"]) >= 20
 
 

@@ -151,8 +151,12 @@ def run_numbers(run_dir) -> dict:
                            "s_max_db_max": max(c["s_max_db"] for c in measured)}
         out["validate"][axis] = rec
     for key in ("psd_peak_reduction_db", "psd_peak_reduction_db_kd3", "psd_peak_hz",
-                "letters_rms_error_ratio", "torque_limit_violations", "kd3_factor"):
-        out["validate"][key] = summary[key]
+                "letters_rms_error_ratio", "torque_limit_violations", "kd3_factor",
+                "closed_loop_min_zeta", "letters_same_window_ratio_10_100",
+                "letters_same_window_ratio_band", "ringdown_ratio", "ringdown_s_off",
+                "ringdown_s_on"):
+        if key in summary:
+            out["validate"][key] = summary[key]
     for key in ("before", "after", "after_uncompensated"):  # the 10-100 Hz part [um]
         out["validate"][f"letters_vibration_{key}_um"] = \
             1e6 * summary[f"letters_rms_vibration_error_{key}_m"]
