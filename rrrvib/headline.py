@@ -19,7 +19,7 @@ import numpy as np
 
 from .io.artifact import Artifact
 
-__all__ = ["headline_lines"]
+__all__ = ["headline_lines", "gamma_optimum"]
 
 
 def _span(values, spec: str) -> str:
@@ -96,11 +96,12 @@ def _json_attr(attrs: dict, name: str):
         return None
 
 
-def _optimum(info) -> float | None:
-    for step in (info or {}).get("steps", []):
-        if step.get("step") == "gamma":
-            return step.get("gamma")
-    return None
+def gamma_optimum(info) -> float | None:
+    """The optimum of the gamma step in a controller's solver record ``info`` (the step that
+    gave one: a step that failed and was taken over by the next engine records none)."""
+    found = [s.get("gamma") for s in (info or {}).get("steps", [])
+             if s.get("step") == "gamma" and s.get("gamma") is not None]
+    return found[-1] if found else None
 
 
 def _synth(art: Artifact) -> list[str]:
@@ -110,7 +111,7 @@ def _synth(art: Artifact) -> list[str]:
         attrs = grp["@attrs"]
         m = _json_attr(attrs, "margins_json") or {}
         rs = _json_attr(attrs, "robust_stability_json") or {}
-        opt = _optimum(_json_attr(attrs, "info_json"))
+        opt = gamma_optimum(_json_attr(attrs, "info_json"))
         gamma = f"gamma {float(grp['gamma']):.3f}" + ("" if opt is None else f" (optimum {opt:.3f})")
         parts = [gamma, f"order {attrs.get('order')}"]
         if m.get("pm_deg") is not None:

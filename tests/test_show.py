@@ -153,3 +153,14 @@ def test_wrong_stage_input_names_what_it_is(tmp_path):
     res = invoke("synth", GOLDEN, "-o", tmp_path / "s.h5")
     assert res.exit_code == 1
     assert "is a 'excite' artifact, expected 'identify'" in res.output
+
+
+def test_gamma_optimum_skips_a_failed_gamma_step():
+    """A gamma step that failed and was taken over by the next engine records no gamma: the
+    optimum shown is the one the step that succeeded found."""
+    from rrrvib.headline import gamma_optimum
+
+    info = {"steps": [{"step": "gamma", "gamma": None, "status": "solver_error"},
+                      {"step": "gamma", "gamma": 1.788}, {"step": "size"}]}
+    assert gamma_optimum(info) == 1.788
+    assert gamma_optimum({"steps": [{"step": "size"}]}) is None

@@ -104,6 +104,8 @@ def run_numbers(run_dir) -> dict:
     """The numbers the docs quote from a run directory (excite -> validate on one config)."""
     import numpy as np
 
+    from rrrvib.headline import gamma_optimum
+
     run_dir = Path(run_dir)
     out: dict = {"identify": {}, "synth": {}, "validate": {}}
     ident = _art(run_dir, "ident.h5", "identify")
@@ -125,8 +127,7 @@ def run_numbers(run_dir) -> dict:
         attrs = grp["@attrs"]
         margins = json.loads(attrs["margins_json"])
         info = json.loads(attrs["info_json"])
-        opt = next((s.get("gamma") for s in info.get("steps", []) if s.get("step") == "gamma"),
-                   None)
+        opt = gamma_optimum(info)
         out["synth"][axis] = {"gamma": float(grp["gamma"]), "gamma_opt": opt,
                               "order": int(attrs["order"]),
                               "backoff_percent": 100.0 * float(info.get("backoff", 0.0)),
