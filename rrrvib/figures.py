@@ -18,10 +18,12 @@ def _identify_figures(ident, out_dir: Path) -> list[Path]:
     from scipy.signal import tf2sos
 
     from .ident.plots import write_identify_figures
+    from .io.ident_file import CHANNEL_DATASETS
 
     res = {"filter": {"fs_hz": ident.fs_hz, "sos": tf2sos(*ident.F_ba)},
            "freq_hz": ident.freq_hz, "axes": list(ident.axes), "H": ident.H,
-           "coherence": ident.coherence}
+           "coherence": ident.coherence,
+           "channels": {k: getattr(ident, k) for k in CHANNEL_DATASETS}}
     for axis, m in ident.models.items():
         res[axis] = {"models": m.fits, "G_nom": m.G_nom}
     return write_identify_figures(res, out_dir)

@@ -1,9 +1,17 @@
-"""The identify stage's numerical core: excitation arrays in, models and FRFs out.
+"""The identify stage's numerical core: excitation records in, models and FRFs out.
 
-Per configuration and excited axis i (paper sec. 4, eq. 10): the FRFs ³p̈_j/³f_i from the
-injected force to all three accelerometer channels (the diagonal j = i is the plant, the others
-the cross-talk), a continuous-time fit of the diagonal, its modal parameters, then per axis the
-nominal model and a multiplicative uncertainty weight; plus the accelerometer band-pass (Fig. 8).
+Per configuration (paper sec. 4, eq. 10): the FRFs from every driven input to every output,
+a continuous-time fit of each loop's FRF (its input -> output pair; the twin's loops are its axes,
+``3p''_i / 3f_i``), its modal parameters, then per loop the nominal model and a multiplicative
+uncertainty weight; plus the accelerometer band-pass (Fig. 8).
+
+The FRF estimator follows the records: experiments that each drive one input (the twin) are
+estimated one at a time, by the configured local polynomial / rational or H1 estimator;
+experiments that drive several inputs at once by a multi-input estimate over the
+configuration's experiments (H1 with the input cross-spectral matrix); periodic excitation
+(declared ``period_samples`` or detected) over whole periods on its excited lines only (half
+periods of an odd-line, anti-periodic input), with the noise variance from the period-to-period
+variation. docs/identification.md.
 """
 
 from __future__ import annotations
@@ -12,11 +20,17 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..axes import AXIS_INDEX
-from ..signal import accelerometer_bandpass, frf_h1, frf_lpm, frf_lrm
+from ..channels import Channels, twin_channels
+from ..signal import (accelerometer_bandpass, detect_period, fill_interleaved, frf_h1,
+                      frf_h1_mimo, frf_lpm, frf_lrm, frf_periodic, repetition_error)
 from .errors import IdentificationError
 from .fitting import _fit_config, _identify_axis
 from .options import IdentifyOptions
+
+#: largest repetition error (:func:`rrrvib.signal.repetition_error`) of a declared period
+DECLARED_PERIOD_RTOL = 0.25
+#: the multi-input H1 of a record shorter than 2 h1_nperseg uses segments of N / this
+MIMO_SEGMENTS = 8
 
 
 def design_filter(opts: IdentifyOptions, fs_hz: float) -> dict:
@@ -31,7 +45,8 @@ def design_filter(opts: IdentifyOptions, fs_hz: float) -> dict:
 
 
 def estimate_frf(u, y, fs_hz: float, opts: IdentifyOptions):
-    """``(f, H (nf, 3), coh (nf, 3), var (nf, 3))`` of one record by the configured estimator."""
+    """``(f, H (nf, n_out), coh (nf, n_out), var (nf, n_out))`` of one single-input record by
+    the configured estimator."""
     if opts.estimator == "h1":
         f, H, coh = frf_h1(u, y, fs_hz, window=opts.h1_window, nperseg=opts.h1_nperseg)
         keep = (f >= max(opts.f_min_hz, f[1])) & (f <= opts.f_max_hz)
@@ -43,10 +58,57 @@ def estimate_frf(u, y, fs_hz: float, opts: IdentifyOptions):
                f_min_hz=opts.f_min_hz, f_max_hz=opts.f_max_hz)
 
 
-def _check_record(u, name: str, fs_hz: float, opts: IdentifyOptions) -> None:
-    if not np.any(u) or np.std(u) <= 1e-12 * max(1.0, np.max(np.abs(u))):
-        raise IdentificationError(f"{name}: no excitation (the injected force is zero or constant)")
-    n = len(u)
+def signal_to_total(H, var, n_avg: float) -> np.ndarray:
+    """Coherence-like ``|H|^2 / (|H|^2 + n_avg var)`` in [0, 1] (NaN-free): the ordinary
+    coherence for an H1 estimate of ``n_avg`` averages; for a periodic estimate with ``n_avg``
+    periods the signal-to-total ratio of one period."""
+    p = np.abs(H) ** 2
+    tot = p + n_avg * np.asarray(var, float)
+    return np.divide(p, tot, out=np.zeros(np.shape(p)), where=tot > 0)
+
+
+def _in_band(f, opts: IdentifyOptions) -> np.ndarray:
+    return (f >= opts.f_min_hz) & (f <= opts.f_max_hz) & (f > 0)
+
+
+def estimate_periodic(u, y, fs_hz: float, period: int, opts: IdentifyOptions):
+    """``(f, H (nf, n_out, n_in), coh, var)`` of periodic records on their excited lines in
+    ``[f_min_hz, f_max_hz]`` (``u`` (n_exp, n, n_in), ``y`` (n_exp, n, n_out)); zippered
+    inputs' missing lines interpolated (:func:`rrrvib.signal.fill_interleaved`, their
+    coherence from the interpolation error)."""
+    f, H, var = frf_periodic(u, y, fs_hz, period=period)
+    keep = _in_band(f, opts)
+    f, H, var = f[keep], H[keep], var[keep]
+    if np.isnan(H).any():
+        H, var, _ = fill_interleaved(f, H, var)
+    n_per = np.shape(u)[1] // period
+    return f, H, signal_to_total(H, var, n_per), var
+
+
+def estimate_mimo(u, y, fs_hz: float, opts: IdentifyOptions):
+    """``(f, H (nf, n_out, n_in), coh, var)`` of random records driving several inputs at
+    once (``u`` (n_exp, n, n_in)): H1 with the input cross-spectral matrix, segments pooled
+    over the experiments."""
+    n = np.shape(u)[1]
+    nperseg = opts.h1_nperseg if n >= 2 * opts.h1_nperseg else max(16, n // MIMO_SEGMENTS)
+    f, H, _, var = frf_h1_mimo(u, y, fs_hz, window=opts.h1_window, nperseg=nperseg,
+                               return_var=True)
+    keep = _in_band(f, opts)
+    n_avg = np.shape(u)[0] * (1 + (n - nperseg) // (nperseg // 2))
+    return f[keep], H[keep], signal_to_total(H[keep], var[keep], n_avg), var[keep]
+
+
+def _constant(x) -> bool:
+    return not np.any(x) or np.std(x) <= 1e-12 * max(1.0, np.max(np.abs(x)))
+
+
+def _check_length(n: int, name: str, fs_hz: float, opts: IdentifyOptions, period: int) -> None:
+    """The record length needed by the estimator (the twin's messages)."""
+    if period:
+        if n < period:
+            raise IdentificationError(f"{name}: record of {n} samples holds no whole period of "
+                                      f"{period} samples (period_samples)")
+        return
     if opts.estimator == "h1" and n < 2 * opts.h1_nperseg:
         raise IdentificationError(
             f"{name}: record of {n} samples is too short for h1_nperseg = {opts.h1_nperseg} "
@@ -61,66 +123,237 @@ def _check_record(u, name: str, fs_hz: float, opts: IdentifyOptions) -> None:
         raise IdentificationError(f"{name}: record of {n / fs_hz:.3g} s is too short")
 
 
-def identify(data: dict, opts: IdentifyOptions, *, progress=None) -> dict:
-    """Identify every configuration and axis of an excitation dataset.
+class _Records:
+    """The checks and names of one dataset's records (twin: by axis; generic: by channel)."""
+
+    def __init__(self, ch: Channels):
+        self.ch = ch
+        self.twin = ch.layout == "twin"
+
+    def name(self, c: int, e: int | None = None) -> str:
+        if self.twin:
+            return f"configuration {c + 1} axis {self.ch.loop_names[e]}"
+        if e is None or self.ch.n_exp == 1:
+            return f"configuration {c + 1}"
+        return f"configuration {c + 1} experiment {e + 1}"
+
+    def check_input(self, x, c: int, e: int | None, i: int) -> None:
+        if not _constant(x):
+            return
+        if self.twin:
+            raise IdentificationError(f"{self.name(c, e)}: no excitation (the injected force is "
+                                      "zero or constant)")
+        raise IdentificationError(
+            f"{self.name(c, e)}: input {self.ch.input_names[i]!r} is zero or constant: no "
+            "excitation (check its column in the manifest, or leave the input out)")
+
+    def check_outputs(self, y, c: int, e: int) -> None:
+        for o in range(y.shape[-1]):
+            if _constant(y[:, o]):
+                raise IdentificationError(
+                    f"{self.name(c, e)}: output {self.ch.output_names[o]!r} is zero or constant "
+                    "(no signal: check its column in the manifest, or leave the output out)")
+
+
+def record_period(ch: Channels, opts: IdentifyOptions) -> int:
+    """The period of the excitation [samples]: ``ch.period_samples`` when declared (checked
+    against the records), else detected in every configuration; 0 for random excitation."""
+    n = np.shape(ch.u)[2]
+    cfgs = [_driven_records(ch, c) for c in range(ch.n_cfg)]
+    if ch.period_samples:
+        p = int(ch.period_samples)
+        if p < 2 or p > n:
+            raise IdentificationError(f"period_samples = {p} does not fit records of {n} samples")
+        for c, u in enumerate(cfgs):
+            err = repetition_error(u, p)
+            if not err <= DECLARED_PERIOD_RTOL:
+                raise IdentificationError(
+                    f"configuration {c + 1}: the inputs do not repeat with the declared "
+                    f"period_samples = {p} (normalised repetition error {err:.3g}); correct "
+                    "period_samples, or leave it out for random excitation")
+        return p
+    found = set()
+    for u in cfgs:
+        try:
+            found.add(detect_period(u))
+        except ValueError:
+            return 0
+    if len(found) > 1:
+        raise IdentificationError(f"the configurations repeat with different periods "
+                                  f"({sorted(found)} samples): declare period_samples")
+    return found.pop()
+
+
+def _driven_records(ch: Channels, c: int) -> np.ndarray:
+    """(n_exp, n, k) the driven input(s) of configuration ``c``'s experiments."""
+    u = np.asarray(ch.u[c])
+    if ch.drives is None:
+        return u
+    return np.stack([u[e, :, i] for e, i in enumerate(ch.drives)])[:, :, None]
+
+
+def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
+    """Identify every configuration and loop of an excitation dataset.
 
     Parameters
     ----------
-    data : dict
-        ``fs_hz``, ``axes``, ``q_config_rad`` (n_cfg, 3), ``force_3_n`` and ``accel_3_m_s2``
-        (n_cfg, n_axes, n_samples, 3), as in the ``/excite`` group of an excitation dataset.
+    data : Channels or dict
+        The records by channel (:meth:`rrrvib.io.excite_file.ExciteData.channels`), or the
+        twin's arrays as in the ``/excite`` group of its excitation dataset: ``fs_hz``, ``axes``,
+        ``q_config_rad`` (n_cfg, 3), ``force_3_n`` and ``accel_3_m_s2`` (n_cfg, n_axes,
+        n_samples, 3).
     opts : IdentifyOptions
         The ``[identify]`` table.
 
     Returns
     -------
     dict
-        ``filter`` (b, a, sos, ...), ``freq_hz``, ``H`` (n_cfg, n_axes, 3, nf) complex,
-        ``coherence`` and ``variance`` (same shape), and per axis ``models`` (list of
-        TransferFunction), ``modal_freq_hz`` / ``modal_zeta`` (n_cfg, n_modes),
-        ``fit_error_db`` (n_cfg,), ``G_nom``, ``nominal_index``, ``W_m``, ``rel_err`` (n_cfg, nf),
-        ``reliable`` (n_cfg, nf) bool.
+        ``filter`` (b, a, sos, ...), ``freq_hz``, ``H`` (n_cfg, n_driven_inputs, n_out, nf)
+        complex (the twin: (n_cfg, n_axes, 3, nf)), ``coherence`` and ``variance`` (same shape),
+        ``axes`` (the loop names), ``channels`` (names, kinds, units of H's inputs and outputs,
+        ``loop_input`` / ``loop_output`` indices into them, ``source``, ``estimator``,
+        ``period_samples``), and per loop ``models`` (list of TransferFunction),
+        ``modal_freq_hz`` / ``modal_zeta`` (n_cfg, n_modes), ``fit_error_db`` (n_cfg,),
+        ``G_nom``, ``nominal_index``, ``W_m``, ``rel_err`` (n_cfg, nf), ``reliable`` (n_cfg, nf)
+        bool.
     """
-    fs = float(data["fs_hz"])
-    axes = [str(a) for a in data["axes"]]
-    force, accel = data["force_3_n"], data["accel_3_m_s2"]
-    n_cfg, n_ax = force.shape[:2]
-    if n_cfg == 0 or n_ax == 0:
+    ch = data if isinstance(data, Channels) else twin_channels(
+        data["fs_hz"], data["axes"], data["q_config_rad"], data["force_3_n"],
+        data["accel_3_m_s2"])
+    fs = ch.fs_hz
+    n_cfg, n_exp = np.shape(ch.u)[:2]
+    if n_cfg == 0 or n_exp == 0:
+        what = "excited axes" if ch.layout == "twin" else "experiments"
         raise IdentificationError(f"the excitation dataset holds {n_cfg} configurations and "
-                                  f"{n_ax} excited axes: nothing to identify (need >= 1 of each)")
+                                  f"{n_exp} {what}: nothing to identify (need >= 1 of each)")
     if opts.f_max_hz >= fs / 2:
         raise IdentificationError(f"[identify] f_max_hz = {opts.f_max_hz} must be below Nyquist ({fs / 2} Hz)")
+    rec = _Records(ch)
+    driven = ch.driven_inputs
+    loops = []  # (loop name, index into driven, output index)
+    for name, i, o in zip(ch.loop_names, ch.loop_input, ch.loop_output):
+        if i not in driven:
+            raise IdentificationError(f"loop {name}: its input {ch.input_names[i]!r} is driven "
+                                      "by no experiment")
+        loops.append((name, driven.index(i), o))
+    period = record_period(ch, opts)
+    if ch.drives is not None and len(set(ch.drives)) != len(ch.drives):
+        raise IdentificationError("two experiments of a configuration drive the same input")
     H = coh = var = freq = band = None
-    total, done = n_cfg * n_ax, 0
+    total, done = n_cfg * n_exp, 0
     # each configuration's fit runs in a worker thread while the next FRFs are estimated (the
     # LPM kernel releases the interpreter); failures are raised below in configuration order
     pool = ThreadPoolExecutor(max_workers=1)
     fits = {}
+
+    def store(c, a_slice, f, Hc, cc, vc):
+        nonlocal H, coh, var, freq, band
+        if H is None:
+            freq = f
+            shape = (n_cfg, len(driven), np.shape(ch.y)[3], f.size)
+            H, coh, var = np.zeros(shape, complex), np.zeros(shape), np.zeros(shape)
+            band = (freq >= opts.fit_f_min_hz) & (freq <= opts.fit_f_max_hz)
+        elif f.shape != freq.shape or not np.array_equal(f, freq):
+            raise IdentificationError(f"configuration {c + 1}: its FRF lines differ from "
+                                      "configuration 1's (records of another length or period)")
+        H[c, a_slice], coh[c, a_slice], var[c, a_slice] = Hc, cc, vc
+
+    def submit(c, loop):
+        name, a, o = loop
+        what = f"axis {name}" if rec.twin else f"loop {name}"
+        fits[name, c] = pool.submit(_fit_config, freq, H[c, a, o], coh[c, a, o], var[c, a, o],
+                                    band, f"configuration {c + 1} {what}", opts)
+
     try:
         for c in range(n_cfg):
-            for a, axis in enumerate(axes):
-                ch = AXIS_INDEX[axis]
-                u = force[c, a, :, ch]
-                _check_record(u, f"configuration {c + 1} axis {axis}", fs, opts)
-                f, Hc, cc, vc = estimate_frf(u, accel[c, a], fs, opts)
-                if H is None:
-                    freq = f
-                    shape = (n_cfg, n_ax, 3, f.size)
-                    H, coh, var = np.zeros(shape, complex), np.zeros(shape), np.zeros(shape)
-                    band = (freq >= opts.fit_f_min_hz) & (freq <= opts.fit_f_max_hz)
-                H[c, a], coh[c, a], var[c, a] = Hc.T, cc.T, vc.T
-                fits[a, c] = pool.submit(_fit_config, freq, H[c, a, ch], coh[c, a, ch],
-                                         var[c, a, ch], band, f"configuration {c + 1} axis {axis}",
-                                         opts)
-                done += 1
-                if progress:
-                    progress(done, total)
+            if ch.drives is not None:  # one input per experiment: one estimate each
+                for e, i in enumerate(ch.drives):
+                    u = ch.u[c, e, :, i]
+                    rec.check_input(u, c, e, i)
+                    _check_length(len(u), rec.name(c, e), fs, opts, period)
+                    rec.check_outputs(ch.y[c, e], c, e)
+                    if period:
+                        f, Hc, cc, vc = _periodic(u[None, :, None], ch.y[c, e][None], fs,
+                                                  period, opts, rec.name(c, e))
+                        Hc, cc, vc = Hc[:, :, 0], cc[:, :, 0], vc[:, :, 0]
+                    else:
+                        f, Hc, cc, vc = estimate_frf(u, ch.y[c, e], fs, opts)
+                    store(c, e, f, Hc.T, cc.T, vc.T)
+                    for loop in loops:
+                        if loop[1] == e:
+                            submit(c, loop)
+                    done += 1
+                    if progress:
+                        progress(done, total)
+                continue
+            u, y = np.asarray(ch.u[c]), np.asarray(ch.y[c])
+            for i in driven:
+                rec.check_input(u[:, :, i], c, None, i)
+            for e in range(n_exp):
+                rec.check_outputs(y[e], c, e)
+            _check_length(u.shape[1], rec.name(c), fs, opts, period)
+            if period:
+                f, Hc, cc, vc = _periodic(u, y, fs, period, opts, rec.name(c))
+            else:
+                f, Hc, cc, vc = _mimo(u, y, fs, opts, rec.name(c))
+            store(c, slice(None), f, *(x.transpose(2, 1, 0) for x in (Hc, cc, vc)))
+            for loop in loops:
+                submit(c, loop)
+            done += n_exp
+            if progress:
+                progress(done, total)
         out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
-               "variance": var, "axes": axes, "options": opts}
-        for a, axis in enumerate(axes):
-            ch = AXIS_INDEX[axis]
-            out[axis] = _identify_axis(freq, H[:, a, ch], coh[:, a, ch], band, axis, opts,
-                                       [fits[a, c] for c in range(n_cfg)])
+               "variance": var, "axes": list(ch.loop_names), "options": opts,
+               "channels": _channel_info(ch, loops, period, opts)}
+        for name, a, o in loops:
+            out[name] = _identify_axis(freq, H[:, a, o], coh[:, a, o], band, name, opts,
+                                       [fits[name, c] for c in range(n_cfg)])
     finally:  # after a failure: wait for the running fit (its warnings belong to this call)
         pool.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def _periodic(u, y, fs, period, opts, name):
+    try:
+        f, Hc, cc, vc = estimate_periodic(u, y, fs, period, opts)
+    except ValueError as exc:
+        raise IdentificationError(f"{name}: {exc}") from None
+    if not f.size:
+        raise IdentificationError(f"{name}: no excited line in f_min_hz - f_max_hz "
+                                  f"({opts.f_min_hz:g}-{opts.f_max_hz:g} Hz)")
+    if np.isnan(vc).any():
+        raise IdentificationError(
+            f"{name}: one period of {period} samples gives no noise variance: record at least "
+            "two periods (or excite odd lines only)")
+    return f, Hc, cc, vc
+
+
+def _mimo(u, y, fs, opts, name):
+    try:
+        f, Hc, cc, vc = estimate_mimo(u, y, fs, opts)
+    except ValueError as exc:
+        raise IdentificationError(f"{name}: {exc}") from None
+    if np.isnan(Hc).any():
+        raise IdentificationError(
+            f"{name}: the inputs are fully correlated on some lines: drive them with "
+            "independent signals (or periodic Hadamard / zippered designs)")
+    return f, Hc, cc, vc
+
+
+def _channel_info(ch: Channels, loops, period: int, opts: IdentifyOptions) -> dict:
+    d = list(ch.driven_inputs)
+    if period:
+        estimator = "periodic"
+    elif ch.drives is not None:
+        estimator = opts.estimator
+    else:
+        estimator = "h1_mimo"
+    return {"inputs": [ch.input_names[i] for i in d],
+            "input_kinds": [ch.input_kinds[i] for i in d],
+            "input_units": [ch.input_units[i] for i in d],
+            "outputs": list(ch.output_names), "output_kinds": list(ch.output_kinds),
+            "output_units": list(ch.output_units),
+            "loop_input": [a for _, a, _ in loops], "loop_output": [o for _, _, o in loops],
+            "source": ch.source, "layout": ch.layout, "estimator": estimator,
+            "period_samples": int(period)}
+

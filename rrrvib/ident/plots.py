@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..axes import AXIS_INDEX
+from ..channels import unit_ratio
+from ..io.ident_file import twin_channel_fields
 from ..plotting import (envelope_indices, figure, joined as _joined, log_grid as _grid, phase_deg,
                         png_bytes)
 from ..plotting import write_pngs as save_figures
@@ -47,7 +48,8 @@ def identify_figures(res: dict) -> list[tuple[str, object]]:
 
     ``res``: :func:`rrrvib.ident.identify.identify`'s result, or the same keys (``filter``
     with ``fs_hz`` and ``sos``, ``freq_hz``, ``axes``, ``H``, ``coherence``, per axis
-    ``models`` and ``G_nom``) as :func:`rrrvib.api.plot` builds them from a file.
+    ``models`` and ``G_nom``, optionally ``channels``) as :func:`rrrvib.api.plot` builds them
+    from a file. The axis labels carry the loops' declared channels and units.
     """
     from scipy.signal import sosfreqz
 
@@ -71,8 +73,8 @@ def identify_figures(res: dict) -> list[tuple[str, object]]:
     # the phases share the branch at the fit band's lower edge (below it the measurement is not
     # the model's)
     f_ref = opts.fit_f_min_hz if opts is not None else None
-    for a, axis in enumerate(res["axes"]):
-        ch = AXIS_INDEX[axis]
+    for k, axis in enumerate(res["axes"]):
+        a, ch, label, title, coh_title = _loop_labels(res, k)
         ax_res = res[axis]
         H = res["H"][:, a, ch]
         fig, (m_ax, p_ax) = _figure((7, 6), 2)
@@ -92,12 +94,12 @@ def identify_figures(res: dict) -> list[tuple[str, object]]:
             ax_.axvspan(opts.fit_f_min_hz, opts.fit_f_max_hz, color="C2", alpha=0.07, lw=0,
                         label="fit band" if ax_ is m_ax else None)
         m_ax.legend(loc="upper left", fontsize=8)
-        m_ax.set_ylabel(f"|p̈{axis}/f{axis}| [dB (m/s²)/N]")
+        m_ax.set_ylabel(label)
         p_ax.set_ylabel("phase [deg]")
         p_ax.set_xlabel("frequency [Hz]")
         _grid(m_ax, p_ax)
         fig.suptitle(f"Fig. 9: measured FRFs and fitted models, {n_cfg} configurations, "
-                     f"{axis}3")
+                     f"{title}")
         paths.append((f"fig09_frf_{axis}.png", fig))
         fig, ax = _figure((7, 3.5))
         ax.semilogx(*_joined(f, res["coherence"][:, a, ch]), color="C0", lw=0.5)
@@ -105,7 +107,21 @@ def identify_figures(res: dict) -> list[tuple[str, object]]:
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("coherence")
         _grid(ax)
-        fig.suptitle(f"Coherence of p̈{axis}/f{axis}")
+        fig.suptitle(coh_title)
         paths.append((f"coherence_{axis}.png", fig))
     return paths
 
+
+
+def _loop_labels(res: dict, k: int):
+    """``(input index, output index, magnitude label, title, coherence title)`` of loop ``k``:
+    the twin's ``p̈y/fy [dB (m/s²)/N]``, otherwise the declared channel names and units."""
+    axis = res["axes"][k]
+    chan = res.get("channels") or twin_channel_fields(res["axes"])
+    a, o = chan["loop_input"][k], chan["loop_output"][k]
+    if chan.get("source") == "twin" or chan.get("layout") == "twin":
+        return (a, o, f"|p̈{axis}/f{axis}| [dB (m/s²)/N]", f"{axis}3",
+                f"Coherence of p̈{axis}/f{axis}")
+    unit = unit_ratio(chan["output_units"][o], chan["input_units"][a])
+    ratio = f"{chan['outputs'][o]}/{chan['inputs'][a]}"
+    return (a, o, f"|{ratio}| [dB {unit}]", f"loop {axis} ({ratio})", f"Coherence of {ratio}")

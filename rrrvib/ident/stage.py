@@ -5,13 +5,12 @@ from __future__ import annotations
 from concurrent.futures import wait
 from pathlib import Path
 
-import numpy as np
 
 from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
 from ..io.background import in_background
 from ..io.byproducts import by_product, check_by_products, prepare_dir
-from ..io.excite_file import excitation_arrays
+from ..io.excite_file import excitation
 from ..io.ident_file import ident_tree
 from ..io.inputs import read_stage_input
 from .options import IdentifyOptions
@@ -35,17 +34,17 @@ def run_identify(art: Artifact, cfg: dict, config_text: str, output, *, force: b
     if plots:  # a figures path that cannot be a directory fails now, not after the write
         from .plots import figure_names
 
-        axes = [str(a) for a in np.atleast_1d(art.get("excite/axes"))]
-        check_by_products([fig_dir / n for n in figure_names(axes)], force, [art.path])
+        check_by_products([fig_dir / n for n in figure_names(excitation(art).axes)], force,
+                          [art.path])
         prepare_dir(fig_dir, "figures")
-    data = excitation_arrays(art)
+    data = excitation(art).channels()
     res = identify(data, opts)
     if plots:  # drawn in memory meanwhile (the HDF5 write releases the interpreter)
         from .plots import render_identify_figures, save_figures
 
         figures = in_background(render_identify_figures, res, name="identify-figures")
     try:
-        path = write_artifact(output, STAGE, ident_tree(res, data["q_config_rad"]),
+        path = write_artifact(output, STAGE, ident_tree(res, data.q_config_rad),
                               config_text=config_text, seed=cfg["seed"], inputs={"excite": art},
                               force=force)
     except BaseException:

@@ -342,7 +342,12 @@ def validate_tree(tree: dict, stage: str, source: str) -> None:
         if axes is None:
             raise DataFormatError(f"{source}: missing dataset '{schema.axes_key}'")
         axes = [str(a) for a in np.atleast_1d(axes)]
-        if not axes or any(a not in AXES for a in axes):
+        if schema.loops_key and _lookup(tree, schema.loops_key) is not None:
+            if (not axes or len(set(axes)) != len(axes)
+                    or any(not a or "/" in a or a.startswith("@") for a in axes)):
+                raise DataFormatError(f"{source}: dataset '{schema.axes_key}' must list distinct "
+                                      "loop names (non-empty, without '/' or a leading '@')")
+        elif not axes or any(a not in AXES for a in axes):
             raise DataFormatError(f"{source}: dataset '{schema.axes_key}' must list axes from x, y, z")
     for fld in schema.fields:
         keys = [fld.path.format(axis=a) for a in axes] if "{axis}" in fld.path else [fld.path]

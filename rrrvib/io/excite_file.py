@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..channels import Channels, twin_channels
 from .artifact import Artifact, read_artifact
 
 __all__ = ["STAGE", "UNITS", "CHANNELS", "ExciteData", "excite_tree", "excite_channels_tree",
-           "read_excite", "excitation_arrays", "excitation"]
+           "read_excite", "excitation_arrays", "excitation", "channels_from_group"]
 
 STAGE = "excite"
 
@@ -124,6 +125,30 @@ def excitation_arrays(art: Artifact) -> dict:
             "accel_3_m_s2": ex["accel_3_m_s2"]}
 
 
+def _strings(values) -> tuple:
+    return tuple(v.decode() if isinstance(v, bytes) else str(v) for v in np.atleast_1d(values))
+
+
+def channels_from_group(ex: dict) -> Channels:
+    """The :class:`~rrrvib.channels.Channels` of an ``/excite`` group of the generic layout
+    (``layout = "channels"``; docs/data-format.md): ``input``, ``output`` (n_cfg, n_exp, N,
+    n_in / n_out), the channels' names, kinds and units, the loops and ``period_samples``."""
+    attrs = ex.get("@attrs", {})
+    u = np.asarray(ex["input"])
+    q = np.asarray(ex["q_config_rad"], float)
+    return Channels(
+        fs_hz=float(ex["fs_hz"]), q_config_rad=q if q.ndim == 2 else np.zeros((u.shape[0], 0)),
+        u=u, y=np.asarray(ex["output"]),
+        input_names=_strings(ex["input_names"]), input_kinds=_strings(ex["input_kinds"]),
+        input_units=_strings(ex["input_units"]), output_names=_strings(ex["output_names"]),
+        output_kinds=_strings(ex["output_kinds"]), output_units=_strings(ex["output_units"]),
+        loop_names=_strings(ex["loop_names"]),
+        loop_input=tuple(int(i) for i in np.atleast_1d(ex["loop_input"])),
+        loop_output=tuple(int(i) for i in np.atleast_1d(ex["loop_output"])),
+        period_samples=int(ex.get("period_samples", 0)),
+        source=str(attrs.get("source", "import")), layout="channels")
+
+
 @dataclass(frozen=True)
 class ExciteData:
     """An excitation dataset as read back.
@@ -137,12 +162,15 @@ class ExciteData:
     fs_hz : float
         Sampling frequency [Hz].
     axes : tuple of str
-        The excited force axes, in the order of the arrays' second index.
+        The twin layout: the excited force axes, in the order of the arrays' second index; the
+        generic layout: the loop names.
     q_config_rad : numpy.ndarray
-        (n_configs, 3) joint angles of each configuration [rad].
-    force_3_n, accel_3_m_s2 : numpy.ndarray
-        (n_configs, n_axes, n_samples, 3) tip force [N] and accelerometer output [m/s^2],
-        frame 3.
+        (n_configs, n_q) joint angles of each configuration [rad] (the twin: n_q = 3).
+    force_3_n, accel_3_m_s2 : numpy.ndarray or None
+        The twin layout: (n_configs, n_axes, n_samples, 3) tip force [N] and accelerometer
+        output [m/s^2], frame 3; ``None`` for the generic layout.
+    layout : str
+        ``"twin"`` or ``"channels"`` (named inputs and outputs: :meth:`channels`).
     """
 
     path: object
@@ -150,12 +178,31 @@ class ExciteData:
     fs_hz: float
     axes: tuple
     q_config_rad: np.ndarray = field(repr=False)
-    force_3_n: np.ndarray = field(repr=False)
-    accel_3_m_s2: np.ndarray = field(repr=False)
+    force_3_n: np.ndarray | None = field(default=None, repr=False)
+    accel_3_m_s2: np.ndarray | None = field(default=None, repr=False)
+    layout: str = "twin"
+    generic: Channels | None = field(default=None, repr=False)
+
+    def channels(self) -> Channels:
+        """The records by named channel (:class:`~rrrvib.channels.Channels`), for either
+        layout: the twin's are ``force_x/y/z -> accel_x/y/z`` with loops named by its axes."""
+        if self.generic is not None:
+            return self.generic
+        return twin_channels(self.fs_hz, self.axes, self.q_config_rad, self.force_3_n,
+                             self.accel_3_m_s2, source=self.source)
+
+
+def _layout(art: Artifact) -> str:
+    attrs = art.get("excite").get("@attrs", {})
+    return str(attrs.get("layout", "twin"))
 
 
 def excitation(art: Artifact) -> ExciteData:
     """The :class:`ExciteData` of an excitation artifact (already read and checked)."""
+    if _layout(art) == "channels":
+        ch = channels_from_group(art.get("excite"))
+        return ExciteData(path=art.path, source=ch.source, fs_hz=ch.fs_hz, axes=ch.loop_names,
+                          q_config_rad=ch.q_config_rad, layout="channels", generic=ch)
     arrays = excitation_arrays(art)
     return ExciteData(path=art.path, source=str(art.get("excite/@source")),
                       fs_hz=arrays["fs_hz"], axes=tuple(arrays["axes"]),

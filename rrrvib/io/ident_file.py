@@ -11,12 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..axes import AXIS_INDEX
+from ..axes import AXES, AXIS_INDEX
+from ..channels import TWIN_INPUTS, TWIN_OUTPUTS, unit_ratio
 from ..errors import DataFormatError
 from .artifact import Artifact, read_artifact
 
-__all__ = ["STAGE", "IdentAxis", "IdentResult", "ident_tree", "identification", "read_ident",
-           "tf_arrays", "tf_from_arrays"]
+__all__ = ["STAGE", "CHANNEL_DATASETS", "IdentAxis", "IdentResult", "ident_tree",
+           "identification", "read_ident", "tf_arrays", "tf_from_arrays", "twin_channel_fields"]
 
 STAGE = "identify"
 
@@ -40,10 +41,34 @@ def _padded(rows: list[np.ndarray]) -> np.ndarray:
     return np.array([np.concatenate([np.zeros(width - len(r)), r]) for r in rows])
 
 
+#: the channel datasets at the root: H's inputs (axis 1) and outputs (axis 2), the loops
+CHANNEL_DATASETS = ("inputs", "input_units", "input_kinds", "outputs", "output_units",
+                    "output_kinds", "loop_input", "loop_output", "source")
+
+
+def _channel_tree(chan: dict) -> dict:
+    tree = {k: np.asarray(list(chan[k]), dtype=str)
+            for k in CHANNEL_DATASETS[:6]}
+    tree["loop_input"] = np.asarray(chan["loop_input"], dtype=np.int64)
+    tree["loop_output"] = np.asarray(chan["loop_output"], dtype=np.int64)
+    tree["source"] = np.asarray(chan["source"], dtype=str)
+    return tree
+
+
 def ident_tree(res: dict, q_config_rad) -> dict:
     """The identification's content from :func:`rrrvib.ident.identify.identify`'s result."""
     filt = res["filter"]
     opts = res["options"]
+    chan = res["channels"]
+    twin = chan["layout"] == "twin"
+    frf_attrs = {"estimator": chan["estimator"], "period_samples": int(chan["period_samples"])}
+    if twin:
+        frf_attrs.update(units="(m/s^2)/N",
+                         index_order="config, force axis, accelerometer channel x/y/z, line")
+    else:
+        frf_attrs.update(units="output unit / input unit (outputs, output_units; inputs, "
+                               "input_units)",
+                         index_order="config, driven input (inputs), output (outputs), line")
     tree: dict = {
         "fs_hz": np.float64(filt["fs_hz"]),
         "axes": np.asarray(res["axes"], dtype=str),
@@ -52,11 +77,11 @@ def ident_tree(res: dict, q_config_rad) -> dict:
                               "highpass_hz": opts.bandpass_highpass_hz, "design": "yulewalk"},
                    "b": filt["b"], "a": filt["a"], "sos": filt["sos"],
                    "b_yulewalk": filt["b_yw"], "a_yulewalk": filt["a_yw"]},
-        "frf": {"@attrs": {"estimator": opts.estimator, "units": "(m/s^2)/N",
-                           "index_order": "config, force axis, accelerometer channel x/y/z, line"},
+        "frf": {"@attrs": frf_attrs,
                 "freq_hz": res["freq_hz"], "H": res["H"], "coherence": res["coherence"],
                 "variance": res["variance"]},
         "fit": {}, "nominal": {}, "uncertainty": {},
+        **_channel_tree(chan),
     }
     for axis in res["axes"]:
         ax = res[axis]
@@ -77,12 +102,13 @@ def ident_tree(res: dict, q_config_rad) -> dict:
 
 @dataclass(frozen=True)
 class IdentAxis:
-    """The models identified for one force axis.
+    """The models identified for one loop (the twin: one force axis).
 
     Attributes
     ----------
     G_nom : control.TransferFunction
-        Continuous nominal model ``3p''_axis / 3f_axis`` [(m/s^2)/N].
+        Continuous nominal model of the loop, output / input in :meth:`IdentResult.unit`
+        (the twin: ``3p''_axis / 3f_axis`` [(m/s^2)/N]).
     W_m : control.TransferFunction
         Continuous multiplicative uncertainty weight.
     fits : list of control.TransferFunction
@@ -102,7 +128,7 @@ class IdentAxis:
 
 @dataclass(frozen=True)
 class IdentResult:
-    """An identification as read back: sampling, filter, measured FRFs and models per axis.
+    """An identification as read back: sampling, filter, measured FRFs and models per loop.
 
     Attributes
     ----------
@@ -111,18 +137,29 @@ class IdentResult:
     fs_hz : float
         Sampling frequency of the records and of the controller [Hz] (``dt = 1 / fs_hz``).
     axes : tuple of str
-        The excited force axes, in the order of ``H``'s second index.
+        The loop names (the twin: its excited force axes, in the order of ``H``'s second index).
     q_config_rad : numpy.ndarray
-        (n_configs, 3) joint angles of each configuration [rad].
+        (n_configs, n_q) configuration of each set of experiments (the twin: joint angles [rad]).
     F_ba : tuple of numpy.ndarray
         The accelerometer band-pass ``(b, a)`` on the ``1 / fs_hz`` grid.
     freq_hz : numpy.ndarray
         (n_lines,) FRF lines [Hz].
     H, coherence : numpy.ndarray
-        (n_configs, n_axes, 3, n_lines) ``3p''_channel / 3f_axis`` [(m/s^2)/N] and its
-        coherence; channels in :data:`rrrvib.axes.AXES` order.
+        (n_configs, n_inputs, n_outputs, n_lines) output / input and its coherence (the twin:
+        ``3p''_channel / 3f_axis`` [(m/s^2)/N], channels in :data:`rrrvib.axes.AXES` order).
     models : dict
-        axis -> :class:`IdentAxis`.
+        loop -> :class:`IdentAxis`.
+    inputs, input_units, input_kinds : tuple of str
+        The driven inputs (``H``'s second axis): names, units, kinds (force, torque).
+    outputs, output_units, output_kinds : tuple of str
+        The outputs (``H``'s third axis).
+    loop_input, loop_output : tuple of int
+        Per loop (in :attr:`axes` order), the index of its input in :attr:`inputs` and of its
+        output in :attr:`outputs`.
+    source : str
+        ``"twin"`` or ``"import"``.
+
+    The channel attributes default to the twin's (files written before they were stored).
     """
 
     path: object
@@ -134,31 +171,81 @@ class IdentResult:
     H: np.ndarray = field(repr=False)
     coherence: np.ndarray = field(repr=False)
     models: dict = field(repr=False)
+    inputs: tuple | None = None
+    outputs: tuple | None = None
+    input_units: tuple | None = None
+    output_units: tuple | None = None
+    input_kinds: tuple | None = None
+    output_kinds: tuple | None = None
+    loop_input: tuple | None = None
+    loop_output: tuple | None = None
+    source: str = "twin"
+
+    def __post_init__(self):
+        twin = twin_channel_fields(self.axes)
+        for key, value in twin.items():
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, value)
 
     @property
     def dt(self) -> float:
         """Sampling period [s]."""
         return 1.0 / self.fs_hz
 
-    def frf(self, config: int, axis: str, channel: str | None = None) -> np.ndarray:
-        """``3p''_channel / 3f_axis`` of configuration ``config`` on :attr:`freq_hz`
-        (``channel`` defaults to ``axis``; another channel gives the cross-axis FRF)."""
-        if axis not in self.axes:
-            raise DataFormatError(f"{self.path}: no FRF for force axis {axis!r} "
+    def _loop(self, loop: str) -> int:
+        if loop not in self.axes:
+            what = "force axis" if self.outputs == TWIN_OUTPUTS else "loop"
+            raise DataFormatError(f"{self.path}: no FRF for {what} {loop!r} "
                                   f"(have {list(self.axes)})")
-        return np.asarray(self.H)[config, self.axes.index(axis), AXIS_INDEX[channel or axis]]
+        return self.axes.index(loop)
 
-    def frd(self, config: int, axis: str, channel: str | None = None):
+    def unit(self, loop: str) -> str:
+        """The unit of loop ``loop``'s FRF and models, output / input: ``"m/s^2/N"``."""
+        k = self._loop(loop)
+        return unit_ratio(self.output_units[self.loop_output[k]],
+                          self.input_units[self.loop_input[k]])
+
+    def frf(self, config: int, loop: str, channel: str | None = None) -> np.ndarray:
+        """Loop ``loop``'s FRF on :attr:`freq_hz` in configuration ``config``: from its input
+        to ``channel``, by default its own output (the twin: ``3p''_channel / 3f_axis``, a
+        ``channel`` ``"x"``, ``"y"``, ``"z"`` giving the cross-axis FRF); ``channel`` names an
+        output of :attr:`outputs` (or, for the twin, an axis)."""
+        k = self._loop(loop)
+        if channel is None:
+            o = self.loop_output[k]
+        elif channel in self.outputs:
+            o = self.outputs.index(channel)
+        elif self.outputs == TWIN_OUTPUTS and channel in AXIS_INDEX:
+            o = AXIS_INDEX[channel]
+        else:
+            raise DataFormatError(f"{self.path}: no output {channel!r} "
+                                  f"(have {list(self.outputs)})")
+        return np.asarray(self.H)[config, self.loop_input[k], o]
+
+    def frd(self, config: int, loop: str, channel: str | None = None):
         """:meth:`frf` as a ``control.FrequencyResponseData`` on ``2 pi freq_hz`` rad/s."""
         import control as ct
 
-        return ct.frd(self.frf(config, axis, channel), 2 * np.pi * np.asarray(self.freq_hz, float))
+        return ct.frd(self.frf(config, loop, channel), 2 * np.pi * np.asarray(self.freq_hz, float))
 
     def frf_arrays(self) -> dict:
-        """The measured FRFs as the dict :func:`rrrvib.validate.core.run_validation` takes."""
+        """The measured FRFs as the dict :func:`rrrvib.validate.core.run_validation` takes
+        (with ``loop_input`` / ``loop_output``: each loop's indices into ``H``)."""
         return {"freq_hz": self.freq_hz, "H": self.H, "coherence": self.coherence,
                 "axes": list(self.axes), "q_config_rad": self.q_config_rad,
-                "fits": {axis: m.fits for axis, m in self.models.items()}}
+                "fits": {axis: m.fits for axis, m in self.models.items()},
+                "loop_input": list(self.loop_input), "loop_output": list(self.loop_output)}
+
+
+def twin_channel_fields(axes) -> dict:
+    """The channel attributes of :class:`IdentResult` for the twin's force axes ``axes``."""
+    axes = tuple(axes)
+    return {"inputs": tuple(TWIN_INPUTS[AXIS_INDEX[a]] for a in axes if a in AXIS_INDEX),
+            "outputs": TWIN_OUTPUTS, "input_units": ("N",) * len(axes),
+            "output_units": ("m/s^2",) * len(AXES), "input_kinds": ("force",) * len(axes),
+            "output_kinds": ("acceleration",) * len(AXES),
+            "loop_input": tuple(range(len(axes))),
+            "loop_output": tuple(AXIS_INDEX.get(a, 0) for a in axes), "source": "twin"}
 
 
 def _models(art: Artifact, axis: str) -> IdentAxis:
@@ -185,10 +272,28 @@ def _loaded(art: Artifact, key: str):
         return None
 
 
+def _channel_fields(art: Artifact) -> dict:
+    """The stored channel datasets as :class:`IdentResult` keywords (none in older files)."""
+    data = art.data
+    out = {}
+    for key in CHANNEL_DATASETS:
+        if key not in data:
+            continue
+        value = data[key]
+        if key == "source":
+            out[key] = str(np.asarray(value))
+        elif key.startswith("loop_"):
+            out[key] = tuple(int(i) for i in np.atleast_1d(value))
+        else:
+            out[key] = tuple(str(v) for v in np.atleast_1d(value))
+    return out
+
+
 def identification(art: Artifact) -> IdentResult:
     """The :class:`IdentResult` of an identify artifact (already read and checked).
 
-    Datasets a partial read left on disk are ``None`` in the result.
+    Datasets a partial read left on disk are ``None`` in the result; a file without the
+    channel datasets reads as the twin's channels.
     """
     axes = tuple(str(a) for a in np.atleast_1d(art.get("axes")))
     return IdentResult(
@@ -197,7 +302,7 @@ def identification(art: Artifact) -> IdentResult:
         F_ba=(np.asarray(art.get("filter/b"), float), np.asarray(art.get("filter/a"), float)),
         freq_hz=_loaded(art, "frf/freq_hz"),
         H=_loaded(art, "frf/H"), coherence=_loaded(art, "frf/coherence"),
-        models={axis: _models(art, axis) for axis in axes})
+        models={axis: _models(art, axis) for axis in axes}, **_channel_fields(art))
 
 
 def read_ident(path, *, only=None, check_provenance: bool = True) -> IdentResult:

@@ -1,7 +1,8 @@
 """The datasets each stage's artifact must hold (documented in docs/data-format.md).
 
 A :class:`Field` path may contain ``{axis}``: it is then required once per axis listed in the
-schema's ``axes_key`` dataset.
+schema's ``axes_key`` dataset. The axes are the twin's x, y, z, or, in a file holding the
+schema's ``loops_key`` dataset (named channels, docs/real-data.md), any loop names.
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ class Schema:
     fields: tuple[Field, ...]
     axes_key: str | None = None
     check: Callable[[dict, str], None] | None = None
+    #: a dataset whose presence makes the ``axes_key`` entries loop names (not only x, y, z)
+    loops_key: str | None = None
 
 
 def _get(tree, key):
@@ -138,10 +141,31 @@ def _check_frf(tree: dict, source: str) -> None:
     if _get(tree, "frf/coherence").shape != H.shape:
         raise DataFormatError(f"{source}: dataset 'frf/coherence' shape differs from 'frf/H' {H.shape}")
     q = _get(tree, "q_config_rad")
-    if q.shape[1:] != (3,) or H.shape[0] != q.shape[0] or H.shape[2] != 3:
+    if "inputs" in tree:
+        _check_channels(tree, H.shape, q.shape, source)
+    elif q.shape[1:] != (3,) or H.shape[0] != q.shape[0] or H.shape[2] != 3:
         raise DataFormatError(
             f"{source}: dataset 'frf/H' has shape {H.shape}, expected ({q.shape[0]}, n_axes, 3, "
             f"n_lines) for 'q_config_rad' {q.shape}")
+
+
+def _check_channels(tree: dict, h_shape: tuple, q_shape: tuple, source: str) -> None:
+    """The channel datasets of an identification agree with ``frf/H`` and the loops."""
+    n_in, n_out = len(np.atleast_1d(tree["inputs"])), len(np.atleast_1d(tree.get("outputs", [])))
+    if len(q_shape) != 2 or h_shape[:3] != (q_shape[0], n_in, n_out):
+        raise DataFormatError(
+            f"{source}: dataset 'frf/H' has shape {h_shape}, expected ({q_shape[0]}, {n_in}, "
+            f"{n_out}, n_lines) for 'q_config_rad' {q_shape}, {n_in} inputs, {n_out} outputs")
+    for key, n in (("input_units", n_in), ("input_kinds", n_in), ("output_units", n_out),
+                   ("output_kinds", n_out)):
+        if key not in tree or len(np.atleast_1d(tree[key])) != n:
+            raise DataFormatError(f"{source}: dataset '{key}' must list {n} entries")
+    n_loop = len(_axes(tree))
+    for key, n in (("loop_input", n_in), ("loop_output", n_out)):
+        idx = np.atleast_1d(tree[key]) if key in tree else np.zeros(0)
+        if idx.shape != (n_loop,) or idx.dtype.kind not in "iu" or np.any((idx < 0) | (idx >= n)):
+            raise DataFormatError(f"{source}: dataset '{key}' must hold one index in "
+                                  f"0..{n - 1} per loop ({n_loop})")
 
 
 def _check_tf(tree: dict, key: str, source: str) -> None:
@@ -248,6 +272,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         axes_key="axes",
         check=_check_identify,
+        loops_key="inputs",
     ),
     "synth": Schema(
         fields=(

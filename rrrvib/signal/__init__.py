@@ -4,8 +4,10 @@
 - :func:`accelerometer_bandpass` -- the accelerometer band-pass of Fig. 8.
 - :func:`tfestimate`, :func:`frf_h1` -- Welch H1 estimates (scipy conventions).
 - :func:`frf_h1_mimo` -- multi-input H1 (input cross-spectral matrix), multiple coherence.
-- :func:`frf_periodic`, :func:`detect_period`, :func:`excited_lines` -- periodic excitation:
-  whole periods, excited lines, noise variance from period-to-period variation.
+- :func:`frf_periodic`, :func:`detect_period`, :func:`excited_lines`,
+  :func:`repetition_error`, :func:`fill_interleaved` -- periodic excitation: whole periods
+  (half periods of an anti-periodic input), excited lines, noise variance from
+  period-to-period variation, zippered inputs.
 - :func:`frf_lpm`, :func:`frf_lrm` -- leakage-free local polynomial / rational
   estimators on the full-record DFT.
 """
@@ -13,11 +15,12 @@
 from .yulewalk import yulewalk
 from .bandpass import accelerometer_bandpass, magnitude_db_at
 from .spectral import frf_h1, frf_h1_mimo, h1_variance, tfestimate, welch_segment_count
-from .periodic import detect_period, excited_lines, frf_periodic
+from .periodic import (detect_period, excited_lines, fill_interleaved, frf_periodic,
+                       repetition_error)
 from .local_models import frf_lpm, frf_lrm
 
 __all__ = [
     "yulewalk", "accelerometer_bandpass", "magnitude_db_at", "tfestimate", "frf_h1",
     "frf_h1_mimo", "h1_variance", "welch_segment_count", "frf_lpm", "frf_lrm",
-    "frf_periodic", "detect_period", "excited_lines",
+    "frf_periodic", "detect_period", "excited_lines", "fill_interleaved", "repetition_error",
 ]

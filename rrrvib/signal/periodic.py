@@ -1,17 +1,22 @@
 """FRFs from periodic excitation: whole periods, excited lines, period-to-period noise.
 
-- :func:`detect_period` -- the period of a record [samples], from its own repetition.
+- :func:`detect_period` -- the period of a record [samples], from its own repetition (or
+  anti-repetition: an odd-line signal changes sign every half period).
+- :func:`repetition_error` -- how far a record is from repeating itself with a given period.
 - :func:`excited_lines` -- the DFT lines a periodic input excites, and whether only odd ones.
-- :func:`frf_periodic` -- the FRF on the excited lines, averaged over periods, with its
-  variance; one or several inputs (several experiments, e.g. Hadamard sign patterns, or one
-  record whose inputs excite interleaved "zippered" lines).
+- :func:`frf_periodic` -- the FRF on the excited lines, averaged over periods (half periods of
+  an anti-periodic input), with its variance; one or several inputs (several experiments, e.g.
+  Hadamard sign patterns, or one record whose inputs excite interleaved "zippered" lines).
+- :func:`fill_interleaved` -- the lines of a zippered FRF an input does not excite,
+  interpolated from the lines it does, with the interpolation error in the variance.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["detect_period", "excited_lines", "frf_periodic"]
+__all__ = ["detect_period", "repetition_error", "excited_lines", "frf_periodic",
+           "fill_interleaved"]
 
 
 def _channels(x, name: str) -> np.ndarray:
@@ -26,6 +31,42 @@ def _channels(x, name: str) -> np.ndarray:
     if not np.all(np.isfinite(x)):
         raise ValueError(f"{name} contains non-finite values")
     return x
+
+
+def _repetition(x: np.ndarray, shifts: np.ndarray):
+    """``(rho, rho_anti)`` of every shift: the normalised error of ``x(t + N) = x(t)`` and of
+    ``x(t + N) = -x(t)`` over the overlap, from one FFT autocorrelation."""
+    n = x.shape[1]
+    nfft = 2 * n
+    spec = np.fft.rfft(x, nfft, axis=1)
+    r = np.fft.irfft(np.sum(np.abs(spec) ** 2, axis=(0, 2)), nfft)[:n]
+    e = np.cumsum(np.sum(x * x, axis=(0, 2)))
+    denom = e[n - shifts - 1] + e[-1] - e[shifts - 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = np.where(denom > 0, (denom - 2.0 * r[shifts]) / denom, np.inf)
+        anti = np.where(denom > 0, (denom + 2.0 * r[shifts]) / denom, np.inf)
+    return np.maximum(rho, 0.0), np.maximum(anti, 0.0)
+
+
+def _first_minimum(rho: np.ndarray, rtol: float) -> int | None:
+    """Index of the first local minimum of ``rho`` at or below ``rtol``."""
+    left = np.concatenate(([np.inf], rho[:-1]))
+    right = np.concatenate((rho[1:], [np.inf]))
+    ok = np.flatnonzero((rho <= rtol) & (rho <= left) & (rho <= right))
+    return int(ok[0]) if ok.size else None
+
+
+def repetition_error(u, period: int) -> float:
+    """Normalised repetition error ``rho(period)`` of :func:`detect_period` (0: the record
+    repeats exactly with ``period``; about 1: it does not); the smaller of the periodic error
+    and, over half the period, the anti-periodic one."""
+    x = _channels(u, "u")
+    period = int(period)
+    if x.shape[1] >= 2 * period:
+        return float(_repetition(x, np.array([period]))[0][0])
+    if period % 2 or x.shape[1] < period:
+        return float("inf")
+    return float(_repetition(x, np.array([period // 2]))[1][0])
 
 
 def detect_period(u, *, rtol: float = 1e-2, min_period: int = 8) -> int:
@@ -45,7 +86,9 @@ def detect_period(u, *, rtol: float = 1e-2, min_period: int = 8) -> int:
     -------
     int
         The smallest ``N`` (``min_period <= N <= n / 2``) that is a local minimum of
-        ``rho(N) <= rtol``.
+        ``rho(N) <= rtol``, or twice the smallest ``M`` with ``rho_anti(M) <= rtol`` (an
+        anti-periodic record, ``u(t + M) = -u(t)``, of period ``2 M``: found in a record of a
+        single period).
 
     Raises
     ------
@@ -57,44 +100,51 @@ def detect_period(u, *, rtol: float = 1e-2, min_period: int = 8) -> int:
     -----
     ``rho(N) = sum_t |u(t + N) - u(t)|^2 / sum_t (|u(t)|^2 + |u(t + N)|^2)`` over the overlap
     of the record with itself shifted by ``N``: 0 for an exactly periodic record, about 1 for
-    noise. All shifts at once from one FFT autocorrelation.
+    noise; ``rho_anti`` is the same with ``u(t + N) + u(t)``. All shifts at once from one FFT
+    autocorrelation.
     """
     x = _channels(u, "u")
     n = x.shape[1]
     if n < 2 * min_period:
         raise ValueError(f"record of {n} samples is too short to hold two periods")
-    nfft = 2 * n
-    spec = np.fft.rfft(x, nfft, axis=1)
-    r = np.fft.irfft(np.sum(np.abs(spec) ** 2, axis=(0, 2)), nfft)[:n]
-    e = np.cumsum(np.sum(x * x, axis=(0, 2)))
     shifts = np.arange(min_period, n // 2 + 1)
-    head = e[n - shifts - 1]
-    tail = e[-1] - e[shifts - 1]
-    denom = head + tail
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rho = np.where(denom > 0, (denom - 2.0 * r[shifts]) / denom, np.inf)
-    rho = np.maximum(rho, 0.0)
-    left = np.concatenate(([np.inf], rho[:-1]))
-    right = np.concatenate((rho[1:], [np.inf]))
-    ok = np.flatnonzero((rho <= rtol) & (rho <= left) & (rho <= right))
-    if ok.size == 0:
+    rho, anti = _repetition(x, shifts)
+    found = []
+    i = _first_minimum(rho, rtol)
+    if i is not None:
+        found.append(int(shifts[i]))
+    j = _first_minimum(anti, rtol)
+    if j is not None:
+        found.append(2 * int(shifts[j]))
+    if not found:
         best = int(np.argmin(rho))
         raise ValueError(
             f"no period found: the record does not repeat itself (best shift {shifts[best]} "
             f"samples, normalised repetition error {rho[best]:.3g} > {rtol:g}); declare the "
             f"period, or the excitation is not periodic")
-    return int(shifts[ok[0]])
+    return min(found)
 
 
-def _period_spectra(x: np.ndarray, period: int, n_skip: int) -> np.ndarray:
-    """DFT of every whole period: ``(n_exp, P, period // 2 + 1, p)``; a partial tail is dropped."""
+def _period_spectra(x: np.ndarray, period: int, n_skip: int, half: bool = False) -> np.ndarray:
+    """DFT of every whole period: ``(n_exp, P, period // 2 + 1, p)``; a partial tail is dropped.
+
+    ``half``: of every half period instead (``2 P`` segments), on the lines of the whole
+    period, each sign-corrected so that an anti-periodic record gives the same spectrum in every
+    segment on its odd lines (half the whole period's DFT there).
+    """
     n_per = x.shape[1] // period - n_skip
     if n_per < 1:
         raise ValueError(f"record of {x.shape[1]} samples holds no whole period of {period} "
                          f"samples after skipping {n_skip}")
     seg = x[:, n_skip * period:(n_skip + n_per) * period]
-    seg = seg.reshape(x.shape[0], n_per, period, x.shape[2])
-    return np.fft.rfft(seg, axis=2)
+    if not half:
+        seg = seg.reshape(x.shape[0], n_per, period, x.shape[2])
+        return np.fft.rfft(seg, axis=2)
+    m = period // 2
+    seg = seg.reshape(x.shape[0], 2 * n_per, m, x.shape[2])
+    spec = np.fft.rfft(seg, n=period, axis=2)
+    sign = np.where(np.arange(2 * n_per) % 2, -1.0, 1.0)
+    return spec * sign[None, :, None, None]
 
 
 def excited_lines(u, period: int, *, rel_power: float = 1e-3, n_skip: int = 0):
@@ -129,7 +179,7 @@ def excited_lines(u, period: int, *, rel_power: float = 1e-3, n_skip: int = 0):
 
 
 def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
-                 rel_power: float = 1e-3):
+                 rel_power: float = 1e-3, antiperiodic: bool | None = None):
     """FRF from periodic excitation on its excited lines, with its noise variance.
 
     Parameters
@@ -147,6 +197,10 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
     rel_power : float
         Threshold of :func:`excited_lines`, also applied per input to decide which inputs
         excite a line.
+    antiperiodic : bool, optional
+        Estimate over half periods (an input on odd lines only changes sign every half
+        period, so each half period is one more estimate: ``2 P`` of them, two from a single
+        period). Default: when every excited line is odd and the period even.
 
     Returns
     -------
@@ -158,8 +212,9 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
         ``j`` does not excite.
     H_var : ndarray, shape like ``H``
         ``E|H_hat - H|^2`` estimated from the spread of the per-period estimates (sample
-        variance over ``P`` periods, divided by ``P``; real and imaginary parts carry half
-        each); NaN with a single period.
+        variance over ``P`` periods, or ``2 P`` half periods, divided by their number; real and
+        imaginary parts carry half each); NaN with a single period of a signal that is not
+        anti-periodic.
 
     Raises
     ------
@@ -182,7 +237,11 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
     reference), or inputs on disjoint (interleaved) lines of one experiment, where each line
     gives the column of the input that excites it. Per-period estimates ``H_p`` give the noise
     variance ``sum_p |H_p - mean H_p|^2 / (P (P - 1))``; the measured noise is the
-    period-to-period variation, so no noise model is needed.
+    period-to-period variation, so no noise model is needed. An input on odd lines only is
+    anti-periodic, ``u(t + N/2) = -u(t)`` (sec. 3.7 of the reference), and so is the steady-state
+    response; the DFT on the period's lines of each half period, sign-corrected, is then half the
+    period's DFT on its odd lines, so the ``2 P`` half periods are the segments of the same
+    estimate.
 
     Examples
     --------
@@ -211,9 +270,13 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
     if period is None:
         period = detect_period(x)
     period = int(period)
-    uk = _period_spectra(x, period, n_skip)  # (E, P, F, I)
-    yk = _period_spectra(yy, period, n_skip)  # (E, P, F, O)
-    lines, _ = excited_lines(x, period, rel_power=rel_power, n_skip=n_skip)
+    lines, odd = excited_lines(x, period, rel_power=rel_power, n_skip=n_skip)
+    half = (odd and period % 2 == 0) if antiperiodic is None else bool(antiperiodic)
+    if half and not (odd and period % 2 == 0):
+        raise ValueError(f"antiperiodic=True needs an even period and an input on odd lines only "
+                         f"(period {period}, excited lines include even ones)")
+    uk = _period_spectra(x, period, n_skip, half)  # (E, P, F, I), P segments
+    yk = _period_spectra(yy, period, n_skip, half)  # (E, P, F, O)
     n_exp, n_per = uk.shape[:2]
     n_in, n_out = x.shape[2], yy.shape[2]
     ubar = uk.mean(axis=1)[:, lines]  # (E, L, I)
@@ -256,3 +319,54 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
         if squeeze_out:
             h, h_var = h[:, 0], h_var[:, 0]
     return f, h, h_var
+
+
+def fill_interleaved(f, H, H_var):
+    """Fill the lines of a zippered FRF that an input does not excite.
+
+    Parameters
+    ----------
+    f : array_like, shape (nf,)
+        Lines [Hz] (increasing).
+    H, H_var : array_like, shape (nf, n_out, n_in)
+        :func:`frf_periodic`'s FRF and variance, NaN in column ``i`` on the lines input ``i``
+        does not excite.
+
+    Returns
+    -------
+    H, H_var : ndarray, shape (nf, n_out, n_in)
+        NaN-free: each missing line of column ``i`` is the cubic spline through the lines input
+        ``i`` excites; its variance is the interpolated variance plus the squared difference of
+        the cubic and the linear interpolant (the size of the interpolation error, large near a
+        resonance the interleaved lines do not resolve).
+    filled : ndarray of bool, shape (nf, n_in)
+        The lines that were interpolated.
+
+    Raises
+    ------
+    ValueError
+        When an input excites fewer than 4 lines (nothing to interpolate from).
+    """
+    from scipy.interpolate import CubicSpline
+
+    f = np.asarray(f, float)
+    H = np.array(H, dtype=complex)
+    H_var = np.array(H_var, dtype=float)
+    filled = np.isnan(H).any(axis=1)  # (nf, n_in)
+    for i in range(H.shape[2]):
+        miss = filled[:, i]
+        if not miss.any():
+            continue
+        have = np.flatnonzero(~miss)
+        if have.size < 4:
+            raise ValueError(f"input {i + 1} excites {have.size} lines: too few to interpolate "
+                             "the lines of the other inputs")
+        cubic = CubicSpline(f[have], H[have, :, i], axis=0)(f[miss])
+        lin = np.stack([np.interp(f[miss], f[have], H[have, o, i].real)
+                        + 1j * np.interp(f[miss], f[have], H[have, o, i].imag)
+                        for o in range(H.shape[1])], axis=1)
+        var = np.stack([np.interp(f[miss], f[have], H_var[have, o, i])
+                        for o in range(H.shape[1])], axis=1)
+        H[miss, :, i] = cubic
+        H_var[miss, :, i] = var + np.abs(cubic - lin) ** 2
+    return H, H_var, filled

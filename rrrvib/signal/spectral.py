@@ -216,17 +216,21 @@ def h1_variance(H, coh, n_averages: float):
     return np.abs(H) ** 2 * (1.0 - coh) / (coh * n_averages)
 
 
-def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=False):
+def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=False,
+                return_var: bool = False):
     """Multi-input H1 estimate ``H = S_yu S_uu^-1`` per line, with multiple coherence.
 
     Parameters
     ----------
-    u : array_like, shape (n,) or (n, n_in)
-        Simultaneous excitations (uncorrelated or at least not fully correlated).
-    y : array_like, shape (n,) or (n, n_out)
+    u : array_like, shape (n,), (n, n_in) or (n_exp, n, n_in)
+        Simultaneous excitations (uncorrelated or at least not fully correlated); with several
+        experiments their segments are averaged together.
+    y : array_like, shape (n,), (n, n_out) or (n_exp, n, n_out)
         Responses.
     fs, window, nperseg, noverlap, detrend
         Sampling rate in Hz and Welch settings, as in :func:`tfestimate`.
+    return_var : bool
+        Also return the variance of every entry of ``H``.
 
     Returns
     -------
@@ -237,6 +241,9 @@ def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=Fals
     coh : ndarray, shape (nf, n_out)
         Multiple coherence of each output with all inputs, in [0, 1]; the ordinary coherence
         of :func:`frf_h1` for one input.
+    var : ndarray, shape (nf, n_out, n_in)
+        Only with ``return_var``: ``E|H_hat - H|^2 ~= (1 - coh_o) S_yy,o [S_uu^-1]_ii / n_d``
+        with ``n_d`` the number of segments averaged.
 
     Notes
     -----
@@ -244,16 +251,32 @@ def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=Fals
     segments, ``H = S_yu S_uu^-1`` minimises the output error for noise on ``y``; the multiple
     coherence is ``(S_yu S_uu^-1 S_uy)_oo / S_yy,oo`` (Bendat & Piersol, *Random Data*, 4th ed.,
     sec. 7.3; Pintelon & Schoukens, *System Identification: A Frequency Domain Approach*,
-    2nd ed., sec. 2.6). Lines where ``S_uu`` is singular (inputs fully correlated or not
-    excited) give NaN.
+    2nd ed., sec. 2.6). The variance is the residual spectrum ``(1 - coh_o) S_yy,o`` times the
+    diagonal of ``S_uu^-1`` over the number of averages (Bendat & Piersol, sec. 9.3); for one
+    input it is ``|H|^2 (1 - coh) / (coh n_d)``. Lines where ``S_uu`` is singular (inputs fully
+    correlated or not excited) give NaN.
     """
-    u = _as_signal(u, "u")
-    y = _as_signal(y, "y", u.shape[0])
-    u2 = u[:, None] if u.ndim == 1 else u
-    y2 = y[:, None] if y.ndim == 1 else y
-    nperseg, noverlap = _check_welch_args(u.shape[0], fs, nperseg, noverlap)
-    f, su, _ = _segment_spectra(u2, fs, window, nperseg, noverlap, detrend)
-    _, sy, _ = _segment_spectra(y2, fs, window, nperseg, noverlap, detrend)
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.ndim == 3 or y.ndim == 3:
+        if u.shape[:2] != y.shape[:2] or u.ndim != 3 or y.ndim != 3:
+            raise ValueError(f"u and y must both be (n_exp, n, p) with the same experiments and "
+                             f"samples, got {u.shape} and {y.shape}")
+        runs = list(zip(u, y))
+    else:
+        runs = [(u, y)]
+    su_all, sy_all = [], []
+    for ue, ye in runs:
+        ue = _as_signal(ue, "u")
+        ye = _as_signal(ye, "y", ue.shape[0])
+        u2 = ue[:, None] if ue.ndim == 1 else ue
+        y2 = ye[:, None] if ye.ndim == 1 else ye
+        nperseg, noverlap = _check_welch_args(ue.shape[0], fs, nperseg, noverlap)
+        f, su, _ = _segment_spectra(u2, fs, window, nperseg, noverlap, detrend)
+        _, sy, _ = _segment_spectra(y2, fs, window, nperseg, noverlap, detrend)
+        su_all.append(su)
+        sy_all.append(sy)
+    su, sy = np.concatenate(su_all), np.concatenate(sy_all)
     suu = np.einsum("sfi,sfj->fij", su, np.conj(su)) / su.shape[0]
     syu = np.einsum("sfo,sfi->foi", sy, np.conj(su)) / su.shape[0]
     syy = np.mean(np.abs(sy) ** 2, axis=0)
@@ -266,4 +289,10 @@ def frf_h1_mimo(u, y, fs, *, window="hann", nperseg, noverlap=None, detrend=Fals
     with np.errstate(invalid="ignore", divide="ignore"):
         coh = np.clip(explained / syy, 0.0, 1.0)
     coh[~ok] = np.nan
-    return f, h, coh
+    if not return_var:
+        return f, h, coh
+    inv_diag = np.full(suu.shape[:2], np.nan)
+    inv_diag[ok] = np.real(np.diagonal(np.linalg.inv(suu[ok]), axis1=1, axis2=2))
+    resid = np.maximum(syy - explained, 0.0)  # (1 - coh) S_yy
+    var = resid[:, :, None] * inv_diag[:, None, :] / su.shape[0]
+    return f, h, coh, var
