@@ -58,10 +58,11 @@ def estimate_frf(u, y, fs_hz: float, opts: IdentifyOptions):
                f_min_hz=opts.f_min_hz, f_max_hz=opts.f_max_hz)
 
 
-def signal_to_total(H, var, n_avg: float) -> np.ndarray:
-    """Coherence-like ``|H|^2 / (|H|^2 + n_avg var)`` in [0, 1] (NaN-free): the ordinary
-    coherence for an H1 estimate of ``n_avg`` averages; for a periodic estimate with ``n_avg``
-    periods the signal-to-total ratio of one period."""
+def signal_to_total(H, var, n_avg: float = 1.0) -> np.ndarray:
+    """Coherence-like ``|H|^2 / (|H|^2 + n_avg var)`` in [0, 1] (NaN-free): for ``n_avg = 1``
+    the signal-to-total ratio of the estimate itself (what the local polynomial method reports;
+    0.8 is a relative standard deviation of 0.5); the ordinary coherence of an H1 estimate of
+    ``n_avg`` averages."""
     p = np.abs(H) ** 2
     tot = p + n_avg * np.asarray(var, float)
     return np.divide(p, tot, out=np.zeros(np.shape(p)), where=tot > 0)
@@ -81,21 +82,21 @@ def estimate_periodic(u, y, fs_hz: float, period: int, opts: IdentifyOptions):
     f, H, var = f[keep], H[keep], var[keep]
     if np.isnan(H).any():
         H, var, _ = fill_interleaved(f, H, var)
-    n_per = np.shape(u)[1] // period
-    return f, H, signal_to_total(H, var, n_per), var
+    return f, H, signal_to_total(H, var), var
 
 
 def estimate_mimo(u, y, fs_hz: float, opts: IdentifyOptions):
     """``(f, H (nf, n_out, n_in), coh, var)`` of random records driving several inputs at
     once (``u`` (n_exp, n, n_in)): H1 with the input cross-spectral matrix, segments pooled
-    over the experiments."""
-    n = np.shape(u)[1]
+    over the experiments; ``coh`` is each output's multiple coherence (the same for every
+    input)."""
+    n, n_in = np.shape(u)[1], np.shape(u)[2]
     nperseg = opts.h1_nperseg if n >= 2 * opts.h1_nperseg else max(16, n // MIMO_SEGMENTS)
-    f, H, _, var = frf_h1_mimo(u, y, fs_hz, window=opts.h1_window, nperseg=nperseg,
-                               return_var=True)
+    f, H, coh, var = frf_h1_mimo(u, y, fs_hz, window=opts.h1_window, nperseg=nperseg,
+                                 return_var=True)
     keep = _in_band(f, opts)
-    n_avg = np.shape(u)[0] * (1 + (n - nperseg) // (nperseg // 2))
-    return f[keep], H[keep], signal_to_total(H[keep], var[keep], n_avg), var[keep]
+    coh = np.repeat(np.nan_to_num(coh[keep])[:, :, None], n_in, axis=2)
+    return f[keep], H[keep], coh, var[keep]
 
 
 def _constant(x) -> bool:
@@ -166,7 +167,7 @@ def record_period(ch: Channels, opts: IdentifyOptions) -> int:
             raise IdentificationError(f"period_samples = {p} does not fit records of {n} samples")
         for c, u in enumerate(cfgs):
             err = repetition_error(u, p)
-            if not err <= DECLARED_PERIOD_RTOL:
+            if err > DECLARED_PERIOD_RTOL:  # NaN: a single period, nothing to compare
                 raise IdentificationError(
                     f"configuration {c + 1}: the inputs do not repeat with the declared "
                     f"period_samples = {p} (normalised repetition error {err:.3g}); correct "

@@ -59,14 +59,20 @@ def _first_minimum(rho: np.ndarray, rtol: float) -> int | None:
 def repetition_error(u, period: int) -> float:
     """Normalised repetition error ``rho(period)`` of :func:`detect_period` (0: the record
     repeats exactly with ``period``; about 1: it does not); the smaller of the periodic error
-    and, over half the period, the anti-periodic one."""
+    and, over half the period, the anti-periodic one. NaN when the record holds fewer than two
+    periods and does not change sign after half of one (nothing to compare)."""
     x = _channels(u, "u")
     period = int(period)
-    if x.shape[1] >= 2 * period:
-        return float(_repetition(x, np.array([period]))[0][0])
-    if period % 2 or x.shape[1] < period:
-        return float("inf")
-    return float(_repetition(x, np.array([period // 2]))[1][0])
+    shift = np.array([period])
+    if x.shape[1] < 2 * period:
+        if period % 2 or x.shape[1] < period:
+            return float("nan")
+        anti = float(_repetition(x, np.array([period // 2]))[1][0])
+        return anti if anti <= 0.5 else float("nan")
+    rho = float(_repetition(x, shift)[0][0])
+    if period % 2 == 0:
+        rho = min(rho, float(_repetition(x, np.array([period // 2]))[1][0]))
+    return rho
 
 
 def detect_period(u, *, rtol: float = 1e-2, min_period: int = 8) -> int:
