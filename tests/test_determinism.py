@@ -55,6 +55,9 @@ def _assert_bitwise(a_path, b_path):
     for key in da:
         a, b = np.asarray(da[key]), np.asarray(db[key])
         assert a.dtype == b.dtype and a.shape == b.shape, key
+        if a.dtype.kind == "O":  # strings: their bytes are object pointers, compare values
+            assert a.tolist() == b.tolist(), f"dataset {key} differs"
+            continue
         assert a.tobytes() == b.tobytes(), f"dataset {key} differs"
     assert set(aa) == set(ab)
     for key in aa:
