@@ -137,7 +137,7 @@ def test_generic_layout_read_back(tmp_path):
     assert ch.output_names == ("vel1", "strain2") and ch.output_kinds == ("velocity", "sensor")
     assert ch.output_units == ("m/s", "1")
     assert ch.loop_input == (0,) and ch.loop_output == (0,) and ch.period_samples == 256
-    assert ch.drives is None and ch.driven_inputs == (0,)
+    assert ch.drives == (0,) and ch.driven_inputs == (0,)   # one input, one experiment
     assert ch.u.shape == (1, 1, 1024, 1) and np.array_equal(ch.y[0], case.y)
     assert ch.q_config_rad.shape == (1, 0)
 

@@ -149,11 +149,11 @@ class _Records:
             "excitation (check its column in the manifest, or leave the input out)")
 
     def check_outputs(self, y, c: int, e: int) -> None:
+        hint = "" if self.twin else ": check its column in the manifest, or leave the output out"
         for o in range(y.shape[-1]):
             if _constant(y[:, o]):
-                raise IdentificationError(
-                    f"{self.name(c, e)}: output {self.ch.output_names[o]!r} is zero or constant "
-                    "(no signal: check its column in the manifest, or leave the output out)")
+                raise IdentificationError(f"{self.name(c, e)}: output {self.ch.output_names[o]!r} "
+                                          f"is zero or constant (no signal{hint})")
 
 
 def record_period(ch: Channels, opts: IdentifyOptions) -> int:

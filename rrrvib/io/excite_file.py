@@ -132,7 +132,8 @@ def _strings(values) -> tuple:
 def channels_from_group(ex: dict) -> Channels:
     """The :class:`~rrrvib.channels.Channels` of an ``/excite`` group of the generic layout
     (``layout = "channels"``; docs/data-format.md): ``input``, ``output`` (n_cfg, n_exp, N,
-    n_in / n_out), the channels' names, kinds and units, the loops and ``period_samples``."""
+    n_in / n_out), the channels' names, kinds and units, the loops and ``period_samples``
+    (absent: 0)."""
     attrs = ex.get("@attrs", {})
     u = np.asarray(ex["input"])
     q = np.asarray(ex["q_config_rad"], float)
@@ -146,6 +147,9 @@ def channels_from_group(ex: dict) -> Channels:
         loop_input=tuple(int(i) for i in np.atleast_1d(ex["loop_input"])),
         loop_output=tuple(int(i) for i in np.atleast_1d(ex["loop_output"])),
         period_samples=int(ex.get("period_samples", 0)),
+        # one input and one experiment: that experiment drives it; otherwise the experiments
+        # are estimated together (several inputs at once, or repeats of one)
+        drives=(0,) if u.shape[1] == 1 and u.shape[3] == 1 else None,
         source=str(attrs.get("source", "import")), layout="channels")
 
 
