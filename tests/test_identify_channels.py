@@ -174,13 +174,13 @@ def test_detected_and_declared_periods():
     from rrrvib.ident.identify import record_period
 
     case = _two_modes(13, excitation="multisine", period=500, n_samples=4000, fs_hz=1000.0)
-    assert record_period(case_channels(case), OPTS(1000.0)) == 500
-    assert record_period(case_channels(case, period=500), OPTS(1000.0)) == 500
+    assert record_period(case_channels(case)) == 500
+    assert record_period(case_channels(case, period=500)) == 500
     with pytest.raises(IdentificationError, match="do not repeat with the declared "
                                                   "period_samples = 480"):
-        record_period(case_channels(case, period=480), OPTS(1000.0))
+        record_period(case_channels(case, period=480))
     rnd = _two_modes(13, excitation="random", n_samples=4000, fs_hz=1000.0)
-    assert record_period(case_channels(rnd), OPTS(1000.0)) == 0
+    assert record_period(case_channels(rnd)) == 0
 
 
 @pytest.mark.parametrize("n_periods", [1, 4])

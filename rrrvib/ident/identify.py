@@ -156,11 +156,11 @@ class _Records:
                                           f"is zero or constant (no signal{hint})")
 
 
-def record_period(ch: Channels, opts: IdentifyOptions) -> int:
+def record_period(ch: Channels) -> int:
     """The period of the excitation [samples]: ``ch.period_samples`` when declared (checked
     against the records), else detected in every configuration; 0 for random excitation."""
     n = np.shape(ch.u)[2]
-    cfgs = [_driven_records(ch, c) for c in range(ch.n_cfg)]
+    cfgs = (_driven_records(ch, c) for c in range(ch.n_cfg))
     if ch.period_samples:
         p = int(ch.period_samples)
         if p < 2 or p > n:
@@ -237,7 +237,7 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
             raise IdentificationError(f"loop {name}: its input {ch.input_names[i]!r} is driven "
                                       "by no experiment")
         loops.append((name, driven.index(i), o))
-    period = record_period(ch, opts)
+    period = record_period(ch)
     if ch.drives is not None and len(set(ch.drives)) != len(ch.drives):
         raise IdentificationError("two experiments of a configuration drive the same input")
     H = coh = var = freq = band = None
