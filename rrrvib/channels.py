@@ -14,13 +14,7 @@ import numpy as np
 
 from .axes import AXES, AXIS_INDEX
 
-__all__ = ["Channels", "INPUT_KINDS", "OUTPUT_KINDS", "TWIN_INPUTS", "TWIN_OUTPUTS",
-           "twin_channels", "unit_ratio"]
-
-#: input kind -> its SI unit
-INPUT_KINDS = {"force": "N", "torque": "N*m"}
-#: output kind -> its SI unit (a ``"sensor"`` declares its own unit string)
-OUTPUT_KINDS = {"acceleration": "m/s^2", "velocity": "m/s", "displacement": "m", "sensor": "1"}
+__all__ = ["Channels", "TWIN_INPUTS", "TWIN_OUTPUTS", "twin_channels", "unit_ratio"]
 
 #: the twin's input and output names, in :data:`rrrvib.axes.AXES` order
 TWIN_INPUTS = tuple(f"force_{a}" for a in AXES)
@@ -46,7 +40,8 @@ class Channels:
     u, y : numpy.ndarray
         (n_cfg, n_exp, n_samples, n_in) inputs and (n_cfg, n_exp, n_samples, n_out) outputs.
     input_names, input_kinds, input_units, output_names, output_kinds, output_units : tuple of str
-        Per channel: its name, kind (:data:`INPUT_KINDS`, :data:`OUTPUT_KINDS`) and unit.
+        Per channel: its name, kind (force, torque; acceleration, velocity, displacement,
+        sensor) and unit.
     loop_names : tuple of str
         The loops to compensate (the twin's: its axes).
     loop_input, loop_output : tuple of int
