@@ -16,7 +16,8 @@ from .provenance import check_upstream, prefetch_upstream
 #: stage -> (stage of its input artifact, large datasets it loads; ``None``: all). Datasets
 #: below 64 KiB (models, filters, axes) are always loaded.
 STAGE_INPUTS: dict[str, tuple[str, tuple[str, ...] | None]] = {
-    "identify": ("excite", ("excite/force_3_n", "excite/accel_3_m_s2")),
+    "identify": ("excite", ("excite/force_3_n", "excite/accel_3_m_s2", "excite/input",
+                            "excite/output")),
     "synth": ("identify", ("frf/freq_hz", "frf/H", "frf/coherence")),  # judged on the FRFs
     "validate": ("synth", None),
 }
