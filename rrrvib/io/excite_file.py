@@ -203,7 +203,7 @@ def _layout(art: Artifact) -> str:
 
 def excitation(art: Artifact) -> ExciteData:
     """The :class:`ExciteData` of an excitation artifact (already read and checked)."""
-    if _layout(art) == "channels":
+    if _layout(art) == CHANNELS:
         ch = channels_from_group(art.get("excite"))
         return ExciteData(path=art.path, source=ch.source, fs_hz=ch.fs_hz, axes=ch.loop_names,
                           q_config_rad=ch.q_config_rad, layout="channels", generic=ch)
