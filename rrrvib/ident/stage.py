@@ -5,7 +5,6 @@ from __future__ import annotations
 from concurrent.futures import wait
 from pathlib import Path
 
-
 from ..io.artifact import Artifact, write_artifact
 from ..io.atomic import check_output
 from ..io.background import in_background
