@@ -36,6 +36,9 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import cont2discrete, lfilter
 
+from ..kinds import INPUT_KINDS as INPUT_UNITS  # input kind -> unit
+from ..kinds import OUTPUT_KINDS as OUTPUT_UNITS  # output kind -> unit (per newton)
+
 __all__ = [
     "ModalModel", "Case", "multisine", "periodic_sweep", "random_model", "make_case",
     "random_case", "write_case", "write_corpus", "CASES", "FORMATS", "SAMPLE_RATES_HZ",
@@ -44,10 +47,6 @@ __all__ = [
 #: Sampling rates of the corpus [Hz].
 SAMPLE_RATES_HZ = (1000.0, 1024.0, 2000.0, 5000.0)
 
-#: Output kinds and their units (per newton; torque inputs read per N·m).
-OUTPUT_UNITS = {"acceleration": "m/s^2", "velocity": "m/s", "displacement": "m", "sensor": "1"}
-#: Input kinds and their units.
-INPUT_UNITS = {"force": "N", "torque": "N*m"}
 _DERIVATIVE = {"displacement": 0, "sensor": 0, "velocity": 1, "acceleration": 2}
 
 
