@@ -36,9 +36,9 @@ def _cli(*args, cwd) -> tuple[int, str, str, float]:
 
 def _mode_errors(ident_path, truth) -> dict:
     """The identified modes of each loop against the truth's nearest mode."""
-    from rrrvib.io.ident_file import identification, read_ident
+    import rrrvib
 
-    ident = identification(read_ident(ident_path))
+    ident = rrrvib.load(ident_path)
     f_true, z_true = np.asarray(truth["modes_hz"]), np.asarray(truth["zeta"])
     out = {}
     for loop, m in ident.models.items():

@@ -6,7 +6,10 @@ import numpy as np
 
 from .lti import s_plane_poles
 
-__all__ = ["mode_of", "pole_frequencies"]
+__all__ = ["mode_of", "dominant_mode", "pole_frequencies", "ZETA_MAX"]
+
+#: largest damping ratio of a pole pair counted as a resonance by :func:`dominant_mode`
+ZETA_MAX = 0.3
 
 
 def mode_of(G, freq_hint_hz: float) -> tuple[float, float]:
@@ -42,3 +45,35 @@ def pole_frequencies(sys) -> tuple[np.ndarray, np.ndarray]:
     """``(omega, sigma)``: ``|Im p|`` and ``|Re p|`` [rad/s] of every s-plane pole ``p``."""
     p = s_plane_poles(sys)
     return np.abs(p.imag), np.abs(p.real)
+
+
+def dominant_mode(G, band_hz) -> float:
+    """Natural frequency [Hz] of the resonance of ``G`` with the highest peak in ``band_hz``.
+
+    Parameters
+    ----------
+    G : control LTI (SISO, continuous)
+    band_hz : (float, float)
+        Band the resonance must lie in (the identification's lines).
+
+    Returns
+    -------
+    float
+        ``|p| / (2 pi)`` of the complex pole ``p`` (damping ``<= ZETA_MAX``) in the band
+        maximising ``|G(j |p|)|``.
+
+    Raises
+    ------
+    ValueError
+        When ``G`` has no such pole pair in the band.
+    """
+    p = s_plane_poles(G)
+    wn = np.abs(p)
+    lo, hi = band_hz
+    keep = (p.imag > 0) & (-p.real <= ZETA_MAX * wn) & (wn >= 2 * np.pi * lo) & \
+        (wn <= 2 * np.pi * hi)
+    if not np.any(keep):
+        raise ValueError(f"no lightly damped resonance between {lo:g} and {hi:g} Hz")
+    w = wn[keep]
+    peaks = np.abs(np.asarray(G(1j * w)).reshape(-1))
+    return float(w[int(np.argmax(peaks))] / (2 * np.pi))

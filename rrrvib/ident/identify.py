@@ -17,12 +17,15 @@ variation. docs/identification.md.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
 from ..channels import Channels, twin_channels
 from ..signal import (accelerometer_bandpass, detect_period, fill_interleaved, frf_h1,
                       frf_h1_mimo, frf_lpm, frf_lrm, frf_periodic, repetition_error)
+from ..options import AUTO
+from .bands import auto_bandpass_band, resolve_frequency_bands
 from .errors import IdentificationError
 from .fitting import _fit_config, _identify_axis
 from .options import IdentifyOptions
@@ -227,6 +230,7 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
         what = "excited axes" if ch.layout == "twin" else "experiments"
         raise IdentificationError(f"the excitation dataset holds {n_cfg} configurations and "
                                   f"{n_exp} {what}: nothing to identify (need >= 1 of each)")
+    opts = resolve_frequency_bands(opts, fs)
     if opts.f_max_hz >= fs / 2:
         raise IdentificationError(f"[identify] f_max_hz = {opts.f_max_hz} must be below Nyquist ({fs / 2} Hz)")
     rec = _Records(ch)
@@ -303,12 +307,16 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
             done += n_exp
             if progress:
                 progress(done, total)
+        per_loop = {name: _identify_axis(freq, H[:, a, o], coh[:, a, o], band, name, opts,
+                                         [fits[name, c] for c in range(n_cfg)])
+                    for name, a, o in loops}
+        if opts.bandpass_band_hz == AUTO:
+            band_hz, t = auto_bandpass_band({k: v["G_nom"] for k, v in per_loop.items()}, opts,
+                                            fs)
+            opts = replace(opts, bandpass_band_hz=band_hz, bandpass_transition_hz=t)
         out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
                "variance": var, "axes": list(ch.loop_names), "options": opts,
-               "channels": _channel_info(ch, loops, period, opts)}
-        for name, a, o in loops:
-            out[name] = _identify_axis(freq, H[:, a, o], coh[:, a, o], band, name, opts,
-                                       [fits[name, c] for c in range(n_cfg)])
+               "channels": _channel_info(ch, loops, period, opts), **per_loop}
     finally:  # after a failure: wait for the running fit (its warnings belong to this call)
         pool.shutdown(wait=True, cancel_futures=True)
     return out

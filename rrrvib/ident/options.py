@@ -14,7 +14,8 @@ FREQ_MAX_HZ = 1e6
 ORDER_MAX = 40
 #: what imported data (``excite`` source "import") take for keys its configuration leaves
 #: out: orders from the resonances in the data instead of the twin's structure
-IMPORT_DEFAULTS = {"fit_nb": AUTO, "fit_na": AUTO}
+IMPORT_DEFAULTS = {"fit_nb": AUTO, "fit_na": AUTO, "bandpass_band_hz": AUTO, "f_max_hz": AUTO,
+                   "fit_f_max_hz": AUTO}
 
 
 @dataclass(frozen=True)
@@ -24,13 +25,17 @@ class IdentifyOptions(Options):
     TABLE: ClassVar[str] = "identify"
 
     bandpass_order: int = option(8, lo=1, hi=32)
-    bandpass_band_hz: tuple = option((10.0, 60.0), lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
+    #: "auto": around the dominant resonance of the loops' nominal models
+    #: (:func:`rrrvib.ident.bands.auto_bandpass_band`; the default for imported data)
+    bandpass_band_hz: tuple | str = auto_option((10.0, 60.0), kind="floats", length=2, lo=0.0,
+                                                lo_open=True, hi=FREQ_MAX_HZ)
     bandpass_transition_hz: float = option(0.0, lo=0.0, hi=FREQ_MAX_HZ)
     bandpass_highpass_hz: float = option(3.0, lo=0.0, hi=FREQ_MAX_HZ)   # 0: no extra high-pass
     bandpass_highpass_order: int = option(2, lo=1, hi=16)
     estimator: str = option("lpm", choices=("lpm", "lrm", "h1"))
     f_min_hz: float = option(2.0, lo=0.0, hi=FREQ_MAX_HZ)
-    f_max_hz: float = option(400.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
+    #: "auto": EXCITE_TOP (0.45) of the sampling rate (the default for imported data)
+    f_max_hz: float | str = auto_option(400.0, kind="float", lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
     lpm_bandwidth: int = option(6, lo=1, hi=1000)
     lpm_order: int = option(2, lo=0, hi=10)
     h1_nperseg: int = option(16384, lo=16, hi=2**24)
@@ -44,7 +49,9 @@ class IdentifyOptions(Options):
     #: a fit fails when its misfit beyond the lines' 3-sigma noise exceeds this [dB]
     fit_error_max_db: float = option(3.0, lo=0.0, lo_open=True, hi=200.0)
     fit_f_min_hz: float = option(10.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
-    fit_f_max_hz: float = option(300.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
+    #: "auto": f_max_hz (the default for imported data)
+    fit_f_max_hz: float | str = auto_option(300.0, kind="float", lo=0.0, lo_open=True,
+                                            hi=FREQ_MAX_HZ)
     fit_weight: str = option("variance", choices=("variance", "coherence", "none"))
     fit_delay_s: float = option(0.0, lo=0.0, hi=1.0)
     fit_max_lines: int = option(2000, lo=1, hi=10**7)
@@ -75,10 +82,14 @@ class IdentifyOptions(Options):
         def bad(msg):
             raise ConfigError(f"[identify] {msg}")
 
-        lo, hi = self.bandpass_band_hz
-        if not lo < hi:
-            bad(f"bandpass_band_hz must be increasing, got {list(self.bandpass_band_hz)}")
-        if not self.f_min_hz < self.fit_f_min_hz < self.fit_f_max_hz <= self.f_max_hz:
+        if self.bandpass_band_hz != AUTO:
+            lo, hi = self.bandpass_band_hz
+            if not lo < hi:
+                bad(f"bandpass_band_hz must be increasing, got {list(self.bandpass_band_hz)}")
+        fit_hi = self.f_max_hz if self.fit_f_max_hz == AUTO else self.fit_f_max_hz
+        ordered = self.f_min_hz < self.fit_f_min_hz and (fit_hi == AUTO or (
+            self.fit_f_min_hz < fit_hi and (self.f_max_hz == AUTO or fit_hi <= self.f_max_hz)))
+        if not ordered:
             bad("f_min_hz, fit_f_min_hz, fit_f_max_hz, f_max_hz: need "
                 "f_min_hz < fit_f_min_hz < fit_f_max_hz <= f_max_hz")
         auto = AUTO in (self.fit_nb, self.fit_na)

@@ -25,8 +25,7 @@ import numpy as np
 import control as ct
 
 from ..analysis.closed_loop_modes import CL_BAND_HZ
-from ..analysis.lti import s_plane_poles
-from ..analysis.modes import mode_of
+from ..analysis.modes import dominant_mode, mode_of
 from ..options import AUTO
 from ..specs import TWIN_MODE_HZ, Specs
 from .options import SynthOptions
@@ -46,8 +45,6 @@ _LEVEL_KEYS = ("wu_band_db", "wu_low_db", "wu_high_db")
 TWIN_GAIN = 2.36
 #: :func:`plant_gain` is the median of ``|G|`` over ``mode * (1/2 ... 2)``
 GAIN_BAND_REL = (0.5, 2.0)
-#: a resonance is a complex pole pair with at most this damping ratio
-ZETA_MAX = 0.3
 
 
 @dataclass(frozen=True)
@@ -82,38 +79,6 @@ class DesignBasis:
         return {"source": self.source, "mode_hz": self.mode_hz, "gain": self.gain,
                 "freq_ratio": self.freq_ratio, "gain_ratio": self.gain_ratio,
                 "cl_band_hz": list(self.cl_band_hz), "auto": list(self.auto)}
-
-
-def dominant_mode(G, band_hz) -> float:
-    """Natural frequency [Hz] of the resonance of ``G`` with the highest peak in ``band_hz``.
-
-    Parameters
-    ----------
-    G : control LTI (SISO, continuous)
-    band_hz : (float, float)
-        Band the resonance must lie in (the identification's lines).
-
-    Returns
-    -------
-    float
-        ``|p| / (2 pi)`` of the complex pole ``p`` (damping ``<= ZETA_MAX``) in the band
-        maximising ``|G(j |p|)|``.
-
-    Raises
-    ------
-    ValueError
-        When ``G`` has no such pole pair in the band.
-    """
-    p = s_plane_poles(G)
-    wn = np.abs(p)
-    lo, hi = band_hz
-    keep = (p.imag > 0) & (-p.real <= ZETA_MAX * wn) & (wn >= 2 * np.pi * lo) & \
-        (wn <= 2 * np.pi * hi)
-    if not np.any(keep):
-        raise ValueError(f"no lightly damped resonance between {lo:g} and {hi:g} Hz")
-    w = wn[keep]
-    peaks = np.abs(np.asarray(G(1j * w)).reshape(-1))
-    return float(w[int(np.argmax(peaks))] / (2 * np.pi))
 
 
 def plant_gain(G, mode_hz: float) -> float:
