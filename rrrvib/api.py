@@ -218,9 +218,9 @@ def run_synth(identification, config=None, output=None, *, force: bool = False,
 
 
 def run_validate(design, config=None, output=None, *, force: bool = False, report: bool = False,
-             progress=None):
-    """Check the compensator on every measured FRF and run the paper's experiments on the twin
-    (``rrrvib validate``).
+             progress=None, frf=()):
+    """Check the compensator on every measured FRF and, for twin data, run the paper's
+    experiments on the twin (``rrrvib validate``).
 
     A validation whose requirements (``[validate] requirements``) are not all met writes
     nothing, as on the command line, and raises; a check listed there is required, the others
@@ -243,6 +243,9 @@ def run_validate(design, config=None, output=None, *, force: bool = False, repor
         Also write the HTML report into ``report/`` beside ``output``.
     progress : callable, optional
         ``progress(done, total)`` during the time-domain experiments.
+    frf : sequence of str or pathlib.Path
+        Further identifications (re-measurements) whose measured FRFs the compensator is
+        judged on too (``--frf``).
 
     Returns
     -------
@@ -266,7 +269,8 @@ def run_validate(design, config=None, output=None, *, force: bool = False, repor
         check_input(art)
         table: list[str] = []
         if not run_validate(art, cfg, text, out, force=force, report=report,
-                            progress=progress, echo=table.append):
+                            progress=progress, echo=table.append,
+                            frf_files=[str(p) for p in frf]):
             from .errors import RrrvibError
 
             raise RrrvibError(f"{art.path}: requirements not met: "

@@ -273,7 +273,7 @@ def main():
       import    turn time series recorded on a real machine into an excitation dataset
       identify  yulewalk filter, FRFs per axis and configuration, fitted models, uncertainty
       synth     H-infinity compensator by LMI synthesis (interior-point SDP), verified
-      validate  closed-loop checks on the measured FRFs and time-domain experiments on the twin
+      validate  closed-loop checks on the measured FRFs (and, for twin data, on the twin)
       run       all stages in a run directory (what `make pipeline` does)
       export    the compensator as C99 for a real-time target, the data as CSV
 
@@ -417,15 +417,19 @@ def synth(ident_file, config_path, output, seed, force):
 @_config_option
 @click.option("--report/--no-report", default=True, show_default=True,
               help="Write PNG figures and report/index.html next to the output.")
+@click.option("--frf", "frf_files", multiple=True, type=click.Path(dir_okay=False),
+              help="Another identification (ident.h5 of a re-measurement) whose measured FRFs "
+                   "the compensator is judged on too; repeatable.")
 @common_options
 @stage_command("validate")
-def validate(synth_file, config_path, report, output, seed, force):
-    """Check the compensator against every measured FRF and run the paper's experiments on
-    the twin; exits 1 if a requirement fails.
+def validate(synth_file, config_path, report, frf_files, output, seed, force):
+    """Check the compensator against every measured FRF (and those of --frf); for twin data,
+    run the paper's experiments on the twin; exits 1 if a requirement fails.
 
     \b
     Example:
       rrrvib validate runs/default/synth.h5 -o runs/default/validate.h5
+      rrrvib validate synth.h5 -o validate.h5 --frf remeasure_ident.h5
     """
     pending = _start_reading("validate", synth_file)
     from .validate.stage import check_input, run_validate
@@ -433,7 +437,7 @@ def validate(synth_file, config_path, report, output, seed, force):
     art, cfg, text = _stage_config(config_path, seed, synth_file,
                                    lambda _p: check_input(pending.result()))
     passed = run_validate(art, cfg, text, output, force=force, report=report,
-                          progress=_progress("validate"))
+                          progress=_progress("validate"), frf_files=frf_files)
     if not passed:
         raise_failed()
 

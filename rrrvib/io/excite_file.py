@@ -16,7 +16,8 @@ from ..channels import Channels, twin_channels
 from .artifact import Artifact, read_artifact
 
 __all__ = ["STAGE", "UNITS", "CHANNELS", "ExciteData", "excite_tree", "excite_channels_tree",
-           "read_excite", "excitation_arrays", "excitation", "channels_from_group"]
+           "read_excite", "excitation_arrays", "excitation", "channels_from_group",
+           "excite_source"]
 
 STAGE = "excite"
 
@@ -212,3 +213,19 @@ def excitation(art: Artifact) -> ExciteData:
                       fs_hz=arrays["fs_hz"], axes=tuple(arrays["axes"]),
                       q_config_rad=np.asarray(arrays["q_config_rad"], float),
                       force_3_n=arrays["force_3_n"], accel_3_m_s2=arrays["accel_3_m_s2"])
+
+
+def excite_source(path) -> str | None:
+    """The ``source`` attribute of the ``excite`` group of the file at ``path`` (``"twin"``,
+    ``"import"``), or ``None`` when the file is missing or holds none: one attribute read,
+    the records stay on disk."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as fh:
+            value = fh["excite"].attrs.get("source")
+    except (OSError, KeyError, TypeError, ValueError):
+        return None
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    return str(value) if value is not None else None

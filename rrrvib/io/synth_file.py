@@ -168,7 +168,7 @@ class SynthDesign:
         out: dict = {"fs_hz": self.fs_hz, "axes": list(self.axes)}
         for axis, c in self.controllers.items():
             out[axis] = {"K_impl": c.K_impl, "G_nom": c.G_nom, "W_m": c.W_m, "F_ba": self.F_ba,
-                         "gamma": c.gamma}
+                         "gamma": c.gamma, "mode_freq_hz": c.mode_freq_hz}
         return out
 
 

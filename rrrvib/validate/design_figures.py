@@ -144,8 +144,9 @@ def _fig_uncertainty(design, ident, axis, f):
     rel = rel[rel.max(axis=1) > 1e-9]  # the nominal configuration's own fit is G_nom
     W_db = mag_db(freqresp_points(c.W_m, f))
     fig, ax = _figure((8, 4.5))
-    ax.semilogx(*joined(f, mag_db(rel)), color="0.55", lw=0.6,
-                label=f"|G_i/G_nom - 1|, {rel.shape[0]} fits")
+    if rel.shape[0]:  # one configuration: its fit is the nominal model
+        ax.semilogx(*joined(f, mag_db(rel)), color="0.55", lw=0.6,
+                    label=f"|G_i/G_nom - 1|, {rel.shape[0]} fits")
     ax.semilogx(*decimated(f, W_db), "C3", lw=1.5, label="|W_m|")
     if "W_t" in c.weights:
         ax.semilogx(*decimated(f, mag_db(freqresp_points(c.weights["W_t"], f))), "C1--", lw=1.0,
@@ -198,7 +199,7 @@ def _fig_bound(loops, weight, kind, ylab, gamma=None):
     return fig
 
 
-def _fig_controller(loops):
+def _fig_controller(loops, unit="N/(m/s²)"):
     f = loops.freq_hz
     fig, axs = _figure((8, 6), 2, sharex=True)
     curves = [(loops.CF, "C·F", "C3")]
@@ -207,7 +208,7 @@ def _fig_controller(loops):
     for H, name, color in curves:
         axs[0].semilogx(*decimated(f, mag_db(H)), color=color, lw=1.2, label=name)
         axs[1].semilogx(*decimated(f, phase_deg(H, f, 10.0)), color=color, lw=1.2)
-    axs[0].set_ylabel("magnitude [dB re N/(m/s²)]")
+    axs[0].set_ylabel(f"magnitude [dB re {unit}]")
     axs[1].set_ylabel("phase [deg]")
     axs[1].set_xlabel("f [Hz]")
     axs[0].legend(fontsize=7)
@@ -284,14 +285,16 @@ def _fig_poles(design, ident, axis):
     return fig
 
 
-def design_figures(design, ident) -> dict:
+def design_figures(design, ident, compensator_units=None) -> dict:
     """The design's figures, file stem -> figure (:data:`DESIGN_FIGURES`, ``<axis>``
-    replaced by each axis of the design)."""
+    replaced by each axis of the design); ``compensator_units``: loop -> the unit of its
+    compensator, input per output (default the twin's, N/(m/s²))."""
     figs = {"design_modes": _fig_modes(ident)}
     for axis in design.axes:
         if axis not in ident.models:
             continue
         c = design.controllers[axis]
+        unit = (compensator_units or {}).get(axis) or "N/(m/s²)"
         loops = loop_set(design, ident, axis)
         figs[f"design_uncertainty_{axis}"] = _fig_uncertainty(design, ident, axis,
                                                               loops.freq_hz)
@@ -301,8 +304,8 @@ def design_figures(design, ident) -> dict:
                                              c.gamma)
         if loops.C is not None:
             figs[f"design_KS_{axis}"] = _fig_bound(loops, c.weights.get("W_u"), "KS",
-                                                   "|C S| [dB re N/(m/s²)]", c.gamma)
-        figs[f"design_C_{axis}"] = _fig_controller(loops)
+                                                   f"|C S| [dB re {unit}]", c.gamma)
+        figs[f"design_C_{axis}"] = _fig_controller(loops, unit)
         figs[f"design_nyquist_{axis}"] = _fig_nyquist(loops)
         figs[f"design_poles_{axis}"] = _fig_poles(design, ident, axis)
     return figs

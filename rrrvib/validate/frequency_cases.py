@@ -21,7 +21,8 @@ from ..specs import Specs
 from ..axes import AXIS_INDEX
 from .options import ValidateOptions
 
-__all__ = ["axis_cases", "remeasured_case", "nominal_plant_discrete", "filter_curves"]
+__all__ = ["axis_cases", "extra_cases", "loop_channel", "remeasured_case",
+           "nominal_plant_discrete", "filter_curves"]
 
 
 def nominal_plant_discrete(G_nom, fs_hz, delay_samples: int = 0):
@@ -101,12 +102,30 @@ def _nominal_case(axis, G, K, n_ol_K, fs, opts: ValidateOptions, specs: Specs, d
     return r, arr, mode_nom
 
 
+def loop_channel(frf: dict, loop: str):
+    """``(input index, output index)`` of ``loop`` in ``frf["H"]`` (axes 1 and 2), or ``None``
+    when the FRFs do not hold the loop.
+
+    ``frf["loop_index"]`` (loop -> pair) when given (an identification of any machine);
+    else the twin's convention: the loop is a force axis, its output the accelerometer channel
+    of the same name.
+    """
+    index = frf.get("loop_index") or {}
+    if loop in index:
+        i, j = index[loop]
+        return int(i), int(j)
+    axes = list(frf["axes"])
+    if loop not in axes or loop not in AXIS_INDEX:
+        return None
+    return axes.index(loop), AXIS_INDEX[loop]
+
+
 def _nominal_config_index(frf, axis, G_nom, reliable_all):
     """Configuration whose measured FRF is closest to ``G_nom`` (mean squared dB error)."""
     f = np.asarray(frf["freq_hz"], float)
-    ai = list(frf["axes"]).index(axis)
+    ai, ch = loop_channel(frf, axis)
     g = freqresp_points(ct.ss(G_nom), f)
-    H = np.asarray(frf["H"])[:, ai, AXIS_INDEX[axis]]
+    H = np.asarray(frf["H"])[:, ai, ch]
     err = []
     for i in range(H.shape[0]):
         m = reliable_all[i] & (np.abs(H[i]) > 0)
@@ -152,29 +171,80 @@ def axis_cases(axis: str, d: dict, frf: dict, fs: float, opts: ValidateOptions, 
                                                       specs, delay_samples)
         cases.append(row)
     f_meas = np.asarray(frf["freq_hz"], float)
-    frf_axes = list(frf["axes"])
     nom_idx = 0
-    if axis in frf_axes:
-        ai, ch = frf_axes.index(axis), AXIS_INDEX[axis]
-        P_m = np.asarray(frf["H"], complex)[:, ai, ch]
-        coh = np.asarray(frf["coherence"], float)[:, ai, ch]
-        q_cfg = np.asarray(frf["q_config_rad"], float)
-        Ls, rel_all = [], []
-        for i in range(P_m.shape[0]):
-            r, L_i, rel = _judge_measured(f"{axis}: config {i:02d}", "measured", f_meas,
-                                          P_m[i], coh[i], K, n_ol_K, opts, specs, mode_nom)
-            r["q_config_rad"] = q_cfg[i].tolist()
-            cases.append(r)
-            Ls.append(L_i)
-            rel_all.append(rel)
-        arr["measured"] = {"freq_hz": f_meas, "P": P_m, "L": np.array(Ls),
-                           "S_db": -20 * np.log10(np.abs(1 + np.array(Ls))),
-                           "coherence": coh, "reliable": np.array(rel_all)}
+    if loop_channel(frf, axis) is not None:
+        rows, arr["measured"] = _measured_set(axis, "measured", lambda i: f"{axis}: config {i:02d}",
+                                              frf, K, n_ol_K, opts, specs, mode_nom)
+        cases += rows
         if d.get("G_nom") is not None:
-            nom_idx = _nominal_config_index(frf, axis, d["G_nom"], rel_all)
+            nom_idx = _nominal_config_index(frf, axis, d["G_nom"], arr["measured"]["reliable"])
     f_K = f_meas if f_meas.size else np.geomspace(1.0, fs / 2, 2000)
     arr["K_impl"] = {"freq_hz": f_K, "K": freqresp_points(K, f_K)}
     return cases, arr, mode_nom, nom_idx
+
+
+def _measured_set(axis, kind, name_of, frf, K, n_ol_K, opts, specs, mode_ref_hz):
+    """Rows and curves of the loop on every configuration of one set of measured FRFs."""
+    ai, ch = loop_channel(frf, axis)
+    f_meas = np.asarray(frf["freq_hz"], float)
+    P_m = np.asarray(frf["H"], complex)[:, ai, ch]
+    coh = np.asarray(frf["coherence"], float)[:, ai, ch]
+    q_cfg = np.asarray(frf["q_config_rad"], float)
+    rows, Ls, rel_all = [], [], []
+    for i in range(P_m.shape[0]):
+        r, L_i, rel = _judge_measured(name_of(i), kind, f_meas, P_m[i], coh[i], K, n_ol_K,
+                                      opts, specs, mode_ref_hz)
+        r["q_config_rad"] = q_cfg[i].tolist() if q_cfg.ndim == 2 and i < len(q_cfg) else []
+        rows.append(r)
+        Ls.append(L_i)
+        rel_all.append(rel)
+    L = np.array(Ls)
+    return rows, {"freq_hz": f_meas, "P": P_m, "L": L, "S_db": -20 * np.log10(np.abs(1 + L)),
+                  "coherence": coh, "reliable": np.array(rel_all)}
+
+
+def extra_cases(axis: str, d: dict, extra: list, opts: ValidateOptions, specs: Specs,
+                mode_hz: float):
+    """The cases of one loop on FRFs measured apart from the identification (a
+    re-measurement, another day, another load).
+
+    Parameters
+    ----------
+    axis : str
+        The loop.
+    d : dict
+        ``design[axis]`` (``K_impl``).
+    extra : list of dict
+        Each ``label`` (the case names' prefix, e.g. the file's name) and the measured FRFs as
+        :func:`axis_cases` takes them; a set without the loop is skipped.
+    opts, specs : ValidateOptions, Specs
+    mode_hz : float
+        The loop's mode (each FRF's |S| is judged at its own peak near it).
+
+    Returns
+    -------
+    cases : list of dict
+        One row per configuration of each set (``kind`` ``"extra"``).
+    arrays : dict
+        ``"00"``, ``"01"``, ...: the curves of each set (with its ``label``).
+    """
+    K = ct.ss(d["K_impl"])
+    n_ol_K = count_unstable_poles(K)
+    cases, arrays = [], {}
+    for k, frf in enumerate(extra):
+        if loop_channel(frf, axis) is None:
+            continue
+        label = str(frf["label"])
+        n_cfg = np.shape(frf["H"])[0]
+        rows, arr = _measured_set(
+            axis, "extra", (lambda i, label=label: f"{axis}: {label}" if n_cfg == 1
+                            else f"{axis}: {label} config {i:02d}"),
+            frf, K, n_ol_K, opts, specs, mode_hz)
+        for r in rows:
+            r["source_file"] = label
+        cases += rows
+        arrays[f"{k:02d}"] = dict(arr, label=label)
+    return cases, arrays
 
 
 def remeasured_case(name: str, K_impl, freq_hz, P, coherence, opts: ValidateOptions,

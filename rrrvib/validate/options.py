@@ -15,11 +15,20 @@ from ..errors import ConfigError
 from ..options import Options, option
 from ..robot.params import ANGLE_MAX_RAD
 
-__all__ = ["CHECKS", "ValidateOptions", "ValidationSetup"]
+__all__ = ["CHECKS", "TWIN_CHECKS", "ValidateOptions", "ValidationSetup"]
 
 #: every check of a validation; ``requirements`` is a subset
 CHECKS = ("frequency_cases", "psd_peak_reduction", "psd_peak_reduction_kd3",
           "letters_error_ratio", "letters_error_ratio_band", "ringdown_ratio", "torque_limits")
+
+#: the checks decided by the experiments on the twin (not run on imported data by default)
+TWIN_CHECKS = CHECKS[1:]
+
+
+def _auto_or_bool(value, where: str):
+    if isinstance(value, bool) or value == "auto":
+        return value
+    raise ConfigError(f"{where} must be \"auto\", true or false, got {value!r}")
 
 _PROFILES = ("cubic", "quintic", "cycloidal")
 _ANGLE = {"lo": -ANGLE_MAX_RAD, "hi": ANGLE_MAX_RAD}
@@ -37,10 +46,16 @@ class ValidateOptions(Options):
                              "s_at_mode_max_db": "[specs] s_at_mode_max_db",
                              "s_max_db": "[specs] s_max_db"}
 
+    # --- which checks run ---------------------------------------------------------------------
+    #: the experiments on the twin (re-measurement at raised k_d3, task, letters, torque
+    #: limits): "auto" runs them for twin data only, true also for imported data (the twin's
+    #: configuration then describes the machine), false never
+    twin_experiments: object = option("auto", kind="custom", parse=_auto_or_bool)
     # --- frequency domain -------------------------------------------------------------------
     #: measured lines below this coherence are not judged
     coherence_min: float = option(0.8, lo=0.0, hi=1.0)
-    #: band in which margins and |S| of measured loops are judged [Hz]
+    #: band in which margins and |S| of measured loops are judged [Hz]; on imported data
+    #: without this key: every measured line up to the Nyquist frequency
     judge_band_hz: tuple = option((5.0, 200.0), **_FREQ_HZ)
     #: grid of a parametric loop (plus points at its modes)
     n_freq_points: int = option(4000, lo=100, hi=10**6)
@@ -146,6 +161,10 @@ class ValidationSetup:
     delay_samples : int
         ``[synth] delay_samples``: the loop the compensator was designed on.
     seed : int
+    configured : frozenset of str
+        The ``[specs]`` and ``[validate]`` keys the configuration sets (``"specs.mode_hz"``,
+        ``"validate.judge_band_hz"``, ...): where a default is replaced by a value of the data
+        (the design's mode, the measured band) only when the key is absent.
     """
 
     options: ValidateOptions
@@ -154,6 +173,13 @@ class ValidationSetup:
     excite: "ExciteOptions"
     delay_samples: int = 0
     seed: int = 0
+    configured: frozenset = frozenset()
+
+    def twin_experiments(self, source: str) -> bool:
+        """Whether the experiments on the twin run for data of ``source`` (``"twin"``,
+        ``"import"``): ``[validate] twin_experiments``, ``"auto"`` meaning twin data only."""
+        flag = self.options.twin_experiments
+        return source == "twin" if flag == "auto" else bool(flag)
 
     @classmethod
     def from_config(cls, cfg: dict) -> "ValidationSetup":
@@ -166,4 +192,6 @@ class ValidationSetup:
         return cls(options=ValidateOptions.from_config(cfg), specs=Specs.from_config(cfg),
                    twin=TwinParams.from_config(cfg), excite=ExciteOptions.from_config(cfg),
                    delay_samples=SynthOptions.from_config(cfg).delay_samples,
-                   seed=int(cfg.get("seed", 0)))
+                   seed=int(cfg.get("seed", 0)),
+                   configured=frozenset(f"{t}.{k}" for t in ("specs", "validate")
+                                        for k in cfg.get(t, {})))

@@ -21,7 +21,7 @@ from .verdict import limits, verdict_line
 #: the Bode plots' phases share the branch at this frequency [Hz] (:func:`phase_deg`)
 PHASE_REF_HZ = 10.0
 
-__all__ = ["write_report", "validation_figures", "format_table", "FIGURES"]
+__all__ = ["write_report", "validation_figures", "format_table", "FIGURES", "runs_twin"]
 
 #: file stem -> caption (paper figure numbers)
 FIGURES = {
@@ -43,6 +43,27 @@ FIGURES = {
                               "letter)",
     "fig16_letters_errors": "Fig. 16: Cartesian errors along x0 and z0",
 }
+
+
+def runs_twin(summary: dict) -> bool:
+    """Whether the validation ran the experiments on the twin (a summary written before
+    they became optional: it did)."""
+    return bool(summary.get("twin_experiments", True))
+
+
+def _unit(summary: dict, axis: str) -> str:
+    return summary.get("units", {}).get(axis) or "(m/s^2)/N"
+
+
+def _measured_captions(summary: dict, axis: str) -> dict:
+    """The frequency-domain captions for data not from the twin: the loop and its unit."""
+    unit = _unit(summary, axis)
+    return {"fig08_filter": f"Output band-pass filter of loop {axis} (Yule-Walker)",
+            "fig09_frf": f"Measured FRFs of loop {axis} [{unit}] of every configuration and "
+                         "of the further measurements, nominal model",
+            "fig10_open_loop": f"Open-loop gain L = -P K_impl of loop {axis}",
+            "fig11_sensitivity": f"Sensitivity S = 1/(1+L) of loop {axis}: nominal, measured, "
+                                 "further measured"}
 
 
 def _db_pow(x):
@@ -178,13 +199,18 @@ def _fig_freq(A, summary):
         axs[0].semilogx(*joined(fm, mag_db(P)), color="0.6", lw=0.6,
                         label=f"measured, {P.shape[0]} configurations")
         axs[1].semilogx(*joined(fm, phase_deg(P, fm, PHASE_REF_HZ)), color="0.6", lw=0.6)
+    for k, ex in enumerate((fr.get("extra") or {}).values()):
+        fe, Pe = ex["freq_hz"][1:], ex["P"][:, 1:]
+        axs[0].semilogx(*joined(fe, mag_db(Pe)), color=f"C{k % 3}", lw=0.7, label=str(ex["label"]))
+        axs[1].semilogx(*joined(fe, phase_deg(Pe, fe, PHASE_REF_HZ)), color=f"C{k % 3}", lw=0.7)
     if nom is not None:
         fn, G = nom["freq_hz"][1:], nom["G_nom"][1:]
         axs[0].semilogx(*decimated(fn, mag_db(G)), "C3", label="nominal model")
         axs[1].semilogx(*decimated(fn, phase_deg(G, fn, PHASE_REF_HZ)), "C3")
     if meas is not None or nom is not None:
         axs[0].legend(fontsize=7)
-    axs[0].set_ylabel(f"|3p''_{axis}/3f_{axis}| [dB]")
+    axs[0].set_ylabel(f"|3p''_{axis}/3f_{axis}| [dB]" if runs_twin(summary)
+                      else f"|P_{axis}| [dB re {_unit(summary, axis)}]")
     axs[1].set_ylabel("phase [deg]")
     axs[1].set_xlabel("f [Hz]")
     axs[1].set_xlim(1, None)
@@ -211,6 +237,8 @@ def _fig_freq(A, summary):
             curve(meas["freq_hz"], meas["L"], color="0.65", lw=0.6, label="measured configs")
         if kd3 is not None:
             curve(kd3["freq_hz"], kd3["L"], color="C2", lw=0.9, label="raised k_d3")
+        for k, ex in enumerate((fr.get("extra") or {}).values()):
+            curve(ex["freq_hz"], ex["L"], color=f"C{k % 3}", lw=0.8, label=str(ex["label"]))
         if nom is not None:
             curve(nom["freq_hz"], nom["L"], color="C3", lw=1.2, label="nominal")
         axs[0].set_ylabel(ylab)
@@ -221,7 +249,8 @@ def _fig_freq(A, summary):
             specs = summary.get("specs", {})
             if specs:
                 axs[0].axhline(specs["s_max_db"], color="k", ls="--", lw=0.7)
-                axs[0].plot([specs["mode_hz"]], [specs["s_at_mode_max_db"]], "kv")
+                mode = summary.get("mode_hz", {}).get(axis, specs["mode_hz"])
+                axs[0].plot([mode], [specs["s_at_mode_max_db"]], "kv")
             axs[0].set_ylim(-40, 15)
         axs[-1].set_xlabel("f [Hz]")
         axs[-1].set_xlim(1, None)
@@ -366,6 +395,10 @@ def format_table(summary: dict) -> str:
     out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
     o = summary.get("options", {})
     out.append("")
+    if not runs_twin(summary):
+        out.append(_not_run_line(summary))
+        out.append(verdict_line(summary))
+        return "\n".join(out)
     out.append(f"y3 PSD peak reduction: {_fmt(summary.get('psd_peak_reduction_db'))} dB at "
                f"{_fmt(summary.get('psd_peak_hz'))} Hz (raised k_d3: "
                f"{_fmt(summary.get('psd_peak_reduction_db_kd3'))} dB); target >= "
@@ -400,6 +433,14 @@ def format_table(summary: dict) -> str:
     out.append(f"torque-limit violations: {summary.get('torque_limit_violations')}")
     out.append(verdict_line(summary))
     return "\n".join(out)
+
+
+def _not_run_line(summary: dict) -> str:
+    """What a validation without the twin experiments did not check, and why."""
+    not_run = summary.get("checks_not_run", {})
+    why = next(iter(not_run.values()), "no twin experiments")
+    return (f"measured FRFs only ({why}): not run {', '.join(not_run) or '-'}; "
+            "[validate] twin_experiments = true runs them")
 
 
 _CSS = """
@@ -530,7 +571,10 @@ def time_domain_rows(summary: dict) -> list[tuple[str, str, str, str, bool | Non
 def _html_time_table(summary):
     out = ["<table class='results'><tr><th>check</th><th>target</th><th>achieved</th>"
            "<th>pass</th><th>decides the verdict</th></tr>"]
-    for _, what, target, got, ok, required in time_domain_rows(summary):
+    not_run = summary.get("checks_not_run", {})
+    for key, what, target, got, ok, required in time_domain_rows(summary):
+        if key in not_run:
+            continue
         if ok is None:
             cls, word = "", "-"
         elif ok:
@@ -564,14 +608,19 @@ def _details(title, text):
     return f"<details><summary>{html.escape(title)}</summary><pre>{html.escape(text)}</pre></details>"
 
 
-def _design_captions(stems):
+def _design_captions(stems, twin: bool = True):
     from .design_figures import DESIGN_FIGURES
 
     out = {}
     for stem in stems:
         key = stem if stem in DESIGN_FIGURES else stem.rsplit("_", 1)[0] + "_<axis>"
-        axis = "" if stem in DESIGN_FIGURES else f", {stem.rsplit('_', 1)[1]}3"
-        out[stem] = DESIGN_FIGURES[key] + axis
+        loop = stem.rsplit("_", 1)[1]
+        axis = "" if stem in DESIGN_FIGURES else f", {loop}3" if twin else f", loop {loop}"
+        text = DESIGN_FIGURES[key]
+        if not twin:  # a machine's own input and output, not the twin's force and accelerometer
+            text = (text.replace("force per filtered acceleration", "input per filtered output")
+                    .replace("accelerometer band-pass", "output band-pass"))
+        out[stem] = text + axis
     return out
 
 
@@ -579,9 +628,11 @@ def validation_figures(summary: dict, arrays: dict) -> dict:
     """The report's figures (file stem -> matplotlib Figure, captions in :data:`FIGURES`) from a
     validation's summary and arrays (:class:`rrrvib.io.validate_file.ValidationResult`)."""
     figs = {}
-    figs.update(_fig_task(arrays, summary))
+    if "task" in arrays:
+        figs.update(_fig_task(arrays, summary))
     figs.update(_fig_freq(arrays, summary))
-    figs.update(_fig_letters(arrays, summary))
+    if "letters" in arrays:
+        figs.update(_fig_letters(arrays, summary))
     return figs
 
 
@@ -616,11 +667,15 @@ def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=
     if design is not None and ident is not None:
         from .design_figures import design_figures, design_rows
 
-        dfigs = design_figures(design, ident)
-        design_caps = _design_captions(dfigs)
+        dfigs = design_figures(design, ident, summary.get("compensator_units"))
+        design_caps = _design_captions(dfigs, runs_twin(summary))
         figs.update(dfigs)
         design_table = _html_design_table(design_rows(design))
     captions = dict(FIGURES, **design_caps)
+    twin = runs_twin(summary)
+    if not twin and A.get("freq"):
+        axis = "y" if "y" in A["freq"] else next(iter(A["freq"]))
+        captions.update(_measured_captions(summary, axis))
     for stem, fig in figs.items():
         if stem in captions:
             save_png(fig, rep / f"{stem}.png", dpi=REPORT_DPI)
@@ -630,20 +685,25 @@ def write_report(result: dict, out_dir, provenance: dict, *, design=None, ident=
     for anchor, title, stems in _SECTIONS:
         lead = {"frequency": "<h3>Loops on the measured FRFs</h3>" + _html_table(summary)
                 }.get(anchor, "")
-        sections.append((anchor, title, lead, tuple(s for s in stems if s in figs)))
+        stems = tuple(s for s in stems if s in figs)
+        if stems or lead:  # no empty section (imported data: no experiments on the twin)
+            sections.append((anchor, title, lead, stems))
     prov = dict(provenance or {})
     cfg_text = prov.pop("config_toml", None)
-    toc = ["<li><a href='#verdict'>Verdict and time-domain results</a></li>"]
+    verdict_title = "Verdict and time-domain results" if twin else "Verdict"
+    toc = [f"<li><a href='#verdict'>{verdict_title}</a></li>"]
     toc += [f"<li><a href='#{a}'>{html.escape(t)}</a></li>" for a, t, _, _ in sections]
     toc.append("<li><a href='#provenance'>Provenance and configuration</a></li>")
     verdict = (f"<p class='{'pass' if summary.get('passed') else 'fail'}'>"
                f"{html.escape(verdict_line(summary))}</p>")
+    if not twin:
+        verdict += f"<p>{html.escape(_not_run_line(summary))}</p>"
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
              "<meta name='viewport' content='width=device-width, initial-scale=1'>",
              "<title>rrrvib validation report</title>", f"<style>{_CSS}</style></head><body>",
              "<h1>rrrvib validation report</h1>",
              "<nav><strong>Contents</strong><ol>", *toc, "</ol></nav>",
-             "<section id='verdict'><h2>Verdict and time-domain results</h2>", verdict,
+             f"<section id='verdict'><h2>{verdict_title}</h2>", verdict,
              _html_time_table(summary), "</section>"]
     for anchor, title, lead, stems in sections:
         parts.append(f"<section id='{anchor}'><h2>{html.escape(title)}</h2>{lead}")

@@ -165,5 +165,7 @@ def verdict_line(summary: dict) -> str:
     failed = summary.get("failed_requirements", [k for k, v in checks.items() if not v])
     missed = [k for k in summary.get("missed_targets", []) if k not in failed]
     line = "PASSED" if summary.get("passed") else "FAILED"
+    if summary.get("checks_not_run"):
+        line += " (on the measured FRFs only; twin experiments not run)"
     parts = [check_sentence(k, summary) for k in (*failed, *missed)]
     return line + (": " + "; ".join(parts) if parts else "")
