@@ -96,8 +96,9 @@ def machine_identification(gains=(1.0, 0.99), extra_mode=False) -> dict:
 
 @pytest.fixture(scope="module")
 def machine(tmp_path_factory):
-    """ident.h5 and synth.h5 of the other machine, and a re-measurement with an unmodelled
-    resonance (remeasured.h5, one configuration)."""
+    """ident.h5 and synth.h5 of the other machine, a re-measurement of 0.5 % lower gain
+    (remeasured_ok.h5) and one with an unmodelled resonance (remeasured.h5), one
+    configuration each."""
     from rrrvib.config import parse_config
     from rrrvib.synth.stage import read_input, run_synth
 
@@ -106,6 +107,8 @@ def machine(tmp_path_factory):
                            config_text=CONFIG, seed=3)
     synth = run_synth(read_input(ident), parse_config(CONFIG), CONFIG, d / "synth.h5",
                       exports=False, plots=False)
+    write_artifact(d / "remeasured_ok.h5", "identify", machine_identification(gains=(0.995,)),
+                   config_text=CONFIG, seed=3)
     write_artifact(d / "remeasured.h5", "identify",
                    machine_identification(gains=(1.0,), extra_mode=True),
                    config_text=CONFIG, seed=3)
@@ -153,7 +156,7 @@ def _max_s_db(H, K, f):
 
 def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     d, synth = machine
-    code, out, modules = _validate(d, "-o", "validate.h5")
+    code, out, modules = _validate(d, "-o", "validate.h5", "--frf", "remeasured_ok.h5")
     assert code == 0, out
     _never_simulated(modules)
     assert "PASSED (on the measured FRFs only; twin experiments not run)" in out
@@ -170,6 +173,9 @@ def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     assert s["mode_hz"]["y"] == pytest.approx(MODE_HZ, abs=0.05)
     measured = [c for c in s["cases"] if c["kind"] == "measured"]
     assert [c["name"] for c in measured] == ["y: config 00", "y: config 01"]
+    (extra,) = [c for c in s["cases"] if c["kind"] == "extra"]
+    assert extra["name"] == "y: remeasured_ok.h5" and extra["passed"] is True
+    assert set(s["provenance"]["inputs"]) == {"synth", "frf1"}
     # every line up to the Nyquist frequency judged: max |S| as the compensator's own
     # frequency response gives it on the measured FRF
     from rrrvib.io.synth_file import read_synth
@@ -177,7 +183,8 @@ def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     K = read_synth(synth).controllers["y"].K_impl
     f = _freq_hz()
     H = _measured((1.0, 0.99))[:, 0, 1]
-    for c, h in zip(measured, H):
+    H = np.vstack([H, _measured((0.995,))[:, 0, 1]])
+    for c, h in zip(measured + [extra], H):
         assert c["s_max_db"] == pytest.approx(_max_s_db(h, K, f), abs=0.01)
         assert abs(c["mode_hz"] - MODE_HZ) < 1.0
     assert s["options"]["judge_band_hz"] == [0.0, FS_HZ / 2]
@@ -203,12 +210,12 @@ def test_remeasured_frf_with_an_unmodelled_resonance_fails_naming_it(machine):
     h = _measured((1.0,), extra_mode=True)[0, 0, 1]
     oracle = _max_s_db(h, K, _freq_hz())
     assert oracle > 7.0          # the resonance breaks the max |S| <= 7 dB spec
-    code, out, modules = _validate(d, "-o", "failed.h5", "--frf", "remeasured.h5")
+    code, out, modules = _validate(d, "-o", "failed.h5", "--frf", "remeasured.h5", "--force")
     assert code == 1, out
     _never_simulated(modules)
     verdict = next(line for line in out.splitlines() if line.startswith("FAILED"))
     assert "y: remeasured.h5" in verdict
-    assert "max |S|" in verdict or "closed loop unstable" in verdict
+    assert f"max |S| {oracle:.2f} dB > 7 dB" in verdict
     row = next(line for line in out.splitlines() if line.startswith("y: remeasured.h5"))
     assert row.rstrip().endswith("NO")
     assert not (d / "failed.h5").exists()
@@ -222,7 +229,7 @@ def test_remeasurement_at_another_rate_is_refused(machine, tmp_path):
     tree["fs_hz"] = np.float64(2048.0)
     write_artifact(d / "other_rate.h5", "identify", tree, config_text=CONFIG, seed=3,
                    force=True)
-    code, out, _ = _validate(d, "-o", "rate.h5", "--frf", "other_rate.h5")
+    code, out, _ = _validate(d, "-o", "rate.h5", "--frf", "other_rate.h5", "--force")
     assert code == 1
     assert "other_rate.h5: sampled at 2048 Hz, the compensator runs at 1024 Hz" in out
     assert "Traceback" not in out
@@ -231,28 +238,84 @@ def test_remeasurement_at_another_rate_is_refused(machine, tmp_path):
 def test_core_judges_a_loop_of_any_name_without_the_simulator(monkeypatch):
     """A loop named "tip" (no twin axis), its channel from loop_index: the measured loop is
     judged and the simulator is never called."""
-    import rrrvib.sim.simulate as simulate
+    import importlib
+
     from rrrvib.validate.core import run_validation
-    from rrrvib.validate.options import ValidationSetup
 
     def forbidden(*a, **k):
         raise AssertionError("the simulator ran")
 
-    monkeypatch.setattr(simulate, "simulate_batch", forbidden)
-    b, a = sps.butter(2, [30.0, 110.0], btype="bandpass", fs=FS_HZ)
-    dt = 1.0 / FS_HZ
-    K = ct.ss(30.0 * ct.tf([dt], [1.0, -0.98], dt) * ct.tf(b, a, dt))
-    f = _freq_hz()
-    H = np.zeros((1, 1, 1, f.size), complex)
-    H[0, 0, 0] = np.asarray(tip_plant(MACHINE)(2j * np.pi * f)).reshape(-1)
-    frf = {"freq_hz": f, "H": H, "coherence": np.full(H.shape, 0.99), "axes": ["tip"],
-           "q_config_rad": np.zeros((1, 0)), "loop_index": {"tip": (0, 0)}, "source": "import",
-           "units": {"tip": "(m/s^2)/N"}}
-    design = {"fs_hz": FS_HZ, "axes": ["tip"], "tip": {"K_impl": K, "mode_freq_hz": MODE_HZ}}
-    setup = ValidationSetup.from_config({"seed": 1, "specs": {}, "validate": {}})
+    monkeypatch.setattr(importlib.import_module("rrrvib.sim.simulate"), "simulate_batch",
+                        forbidden)
+    monkeypatch.setattr(importlib.import_module("rrrvib.excite.core"), "run_excitation",
+                        forbidden)
+    design, frf, setup = _tip_case("import", loop="tip")
+    K, H, f = design["tip"]["K_impl"], frf["H"], frf["freq_hz"]
     s = run_validation(design, frf, setup)["summary"]
     (case,) = s["cases"]
     assert case["name"] == "tip: config 00" and case["kind"] == "measured"
     assert s["checks_run"] == ["frequency_cases"] and s["twin_experiments"] is False
     assert case["mode_hz"] == pytest.approx(MODE_HZ, abs=1.0)
     assert case["s_max_db"] == pytest.approx(_max_s_db(H[0, 0, 0], K, f), abs=0.01)
+
+
+def _tip_case(source, validate=None, loop="y"):
+    """One loop of the other machine (one output, one input) as run_validation takes it,
+    and its setup."""
+    from rrrvib.validate.options import ValidationSetup
+
+    b, a = sps.butter(2, [30.0, 110.0], btype="bandpass", fs=FS_HZ)
+    dt = 1.0 / FS_HZ
+    K = ct.ss(30.0 * ct.tf([dt], [1.0, -0.98], dt) * ct.tf(b, a, dt))
+    f = _freq_hz()
+    H = np.zeros((1, 1, 1, f.size), complex)
+    H[0, 0, 0] = np.asarray(tip_plant(MACHINE)(2j * np.pi * f)).reshape(-1)
+    frf = {"freq_hz": f, "H": H, "coherence": np.full(H.shape, 0.99), "axes": [loop],
+           "q_config_rad": np.zeros((1, 0)), "loop_index": {loop: (0, 0)}, "source": source,
+           "units": {loop: "(m/s^2)/N"}}
+    design = {"fs_hz": FS_HZ, "axes": [loop], loop: {"K_impl": K, "mode_freq_hz": MODE_HZ}}
+    return design, frf, ValidationSetup.from_config({"seed": 1, "validate": validate or {}})
+
+
+def test_twin_experiments_on_request_need_the_twin_at_the_design_rate():
+    from rrrvib.errors import ConfigError
+    from rrrvib.validate.core import run_validation
+
+    design, frf, setup = _tip_case("import", {"twin_experiments": True})
+    with pytest.raises(ConfigError, match=r"\[controller\] fs_hz = 1000 differs from the "
+                                          r"design's fs_hz = 1024"):
+        run_validation(design, frf, setup)
+
+
+def test_twin_data_without_the_experiments_says_so():
+    from rrrvib.validate.core import run_validation
+    from rrrvib.validate.report import format_table
+
+    design, frf, setup = _tip_case("twin", {"twin_experiments": False})
+    s = run_validation(design, frf, setup)["summary"]
+    assert s["twin_experiments"] is False and s["checks_run"] == ["frequency_cases"]
+    assert set(s["checks_not_run"].values()) == {"no twin experiments: not requested"}
+    assert "PSD" not in format_table(s)
+    # twin data keep the twin's judged band
+    assert s["options"]["judge_band_hz"] == [5.0, 200.0]
+
+
+def test_source_of_an_older_identification_is_its_excitation_file(tmp_path):
+    """An identification without a ``source`` of its own takes the one of the excitation file
+    it records as its input."""
+    import h5py
+
+    from rrrvib.io.artifact import read_artifact
+    from rrrvib.io.ident_file import identification
+    from rrrvib.validate.stage import data_source
+
+    for src in ("import", "twin"):
+        excite = tmp_path / f"excite_{src}.h5"
+        with h5py.File(excite, "w") as fh:
+            fh.create_group("excite").attrs["source"] = src
+        tree = machine_identification()
+        del tree["source"]
+        path = write_artifact(tmp_path / f"ident_{src}.h5", "identify", tree,
+                              config_text=CONFIG, seed=3, inputs={"excite": excite})
+        art = read_artifact(path, "identify", check_provenance=False)
+        assert data_source(identification(art), art) == src
