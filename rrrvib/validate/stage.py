@@ -121,7 +121,12 @@ def read_extra_frfs(paths, synth, units: dict) -> tuple[list, list]:
     """
     frfs, arts = [], []
     for path in paths:
-        art = read_artifact(path, "identify", only=IDENT_FOR_VALIDATE, check_provenance=False)
+        try:
+            art = read_artifact(path, "identify", only=IDENT_FOR_VALIDATE,
+                                check_provenance=False)
+        except DataFormatError as exc:
+            raise DataFormatError(f"{exc} (--frf takes an identification, e.g. ident.h5 of a "
+                                  "re-measurement)") from None
         ident = identification(art)
         frf = dict(measured_frfs(ident, art), label=Path(path).name)
         missing = [a for a in synth.axes if a not in ident.axes]
