@@ -131,7 +131,7 @@ def test_side_files_follow_force(excite_file, monkeypatch):
 
 
 def _fake_validation(passed: bool):
-    def run_validation(design, frf, cfg, progress=None):
+    def run_validation(design, frf, cfg, progress=None, **_):
         s = {"passed": passed, "failed_requirements": [] if passed else ["frequency_cases"],
              "missed_targets": [], "cases": [], "checks": {}}
         return {"summary": s, "arrays": {"x": np.zeros(3)}}

@@ -47,11 +47,13 @@ def _check_design(design: dict, setup: ValidationSetup, twin: bool) -> None:
 
 
 def _mode_hint_hz(d: dict, setup: ValidationSetup) -> float:
-    """Where a loop's mode is sought: ``[specs] mode_hz`` when the configuration sets it,
-    else the mode the design was made for (its ``mode_freq_hz``), else the default."""
-    mode = d.get("mode_freq_hz")
-    if "specs.mode_hz" in setup.configured or mode is None or not np.isfinite(mode):
-        return float(setup.specs.mode_hz)
+    """Where a loop's mode is sought: ``[specs] mode_hz`` when the configuration sets it to a
+    number, else the mode the design was made for (its ``mode_freq_hz``), else the default."""
+    mode, configured = d.get("mode_freq_hz"), setup.specs.mode_hz
+    numeric = isinstance(configured, (int, float)) and not isinstance(configured, bool)
+    if mode is None or not np.isfinite(mode) or ("specs.mode_hz" in setup.configured
+                                                 and numeric):
+        return float(configured)
     return float(mode)
 
 
