@@ -16,6 +16,7 @@ import scipy.signal as sps
 
 from plants import TipPlantParams, bandpass_ba, representative_uncertainty_weight, tip_plant
 from rrrvib.io.artifact import write_artifact
+from rrrvib.validate.options import TWIN_CHECKS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -165,8 +166,7 @@ def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     assert s["twin_experiments"] is False
     assert s["checks"] == {"frequency_cases": True}
     assert s["checks_run"] == ["frequency_cases"]
-    assert set(s["checks_not_run"]) == {"psd_peak_reduction", "psd_peak_reduction_kd3",
-                                        "letters_error_ratio", "torque_limits"}
+    assert set(s["checks_not_run"]) == set(TWIN_CHECKS) and "torque_limits" in TWIN_CHECKS
     assert "psd_peak_reduction_db" not in s and "torque_limit_violations" not in s
     assert s["units"] == {"y": "(m/s^2)/N"}
     # the mode judged is the machine's own (56 Hz), not the twin's 28 Hz
@@ -319,3 +319,19 @@ def test_source_of_an_older_identification_is_its_excitation_file(tmp_path):
                               config_text=CONFIG, seed=3, inputs={"excite": excite})
         art = read_artifact(path, "identify", check_provenance=False)
         assert data_source(identification(art), art) == src
+
+
+@pytest.mark.parametrize("specs", [{}, {"mode_hz": "auto"}])
+def test_mode_is_the_designs_unless_the_configuration_sets_a_number(specs):
+    """Without a numeric [specs] mode_hz the loop's mode is sought near the design's (56 Hz),
+    not near the twin's 28 Hz."""
+    from rrrvib.validate.core import run_validation
+    from rrrvib.validate.options import ValidationSetup
+
+    design, frf, _ = _tip_case("import")
+    setup = ValidationSetup.from_config({"seed": 1, "specs": specs, "validate": {}})
+    (case,) = run_validation(design, frf, setup)["summary"]["cases"]
+    assert case["mode_hz"] == pytest.approx(MODE_HZ, abs=1.0)
+    setup = ValidationSetup.from_config({"seed": 1, "specs": {"mode_hz": 28.0}, "validate": {}})
+    (case,) = run_validation(design, frf, setup)["summary"]["cases"]
+    assert abs(case["mode_hz"] - MODE_HZ) > 10.0

@@ -48,12 +48,12 @@ def _check_design(design: dict, setup: ValidationSetup, twin: bool) -> None:
 
 def _mode_hint_hz(d: dict, setup: ValidationSetup) -> float:
     """Where a loop's mode is sought: ``[specs] mode_hz`` when the configuration sets it to a
-    number, else the mode the design was made for (its ``mode_freq_hz``), else the default."""
-    mode, configured = d.get("mode_freq_hz"), setup.specs.mode_hz
-    numeric = isinstance(configured, (int, float)) and not isinstance(configured, bool)
-    if mode is None or not np.isfinite(mode) or ("specs.mode_hz" in setup.configured
-                                                 and numeric):
-        return float(configured)
+    number, else (absent or "auto") the mode the design was made for (its ``mode_freq_hz``),
+    else the default."""
+    mode, specs = d.get("mode_freq_hz"), setup.specs
+    explicit = "specs.mode_hz" in setup.configured and not getattr(specs, "mode_auto", False)
+    if mode is None or not np.isfinite(mode) or explicit:
+        return float(specs.mode_hz)
     return float(mode)
 
 
@@ -149,7 +149,7 @@ def run_validation(design: dict, frf: dict, setup: ValidationSetup, *, progress=
                          if a in axes}
     for axis in axes:
         d = design[axis]
-        specs = dataclasses.replace(setup.specs, mode_hz=_mode_hint_hz(d, setup))
+        specs = setup.specs.at_mode(_mode_hint_hz(d, setup))
         rows, arr, mode_by_axis[axis], nom_idx = axis_cases(axis, d, frf, fs, opts, specs,
                                                             setup.delay_samples)
         annotate_zeta_cl_min(rows, d["K_impl"], d.get("G_nom"), frf.get("fits", {}).get(axis),
