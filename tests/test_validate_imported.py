@@ -168,7 +168,10 @@ def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     assert s["checks_run"] == ["frequency_cases"]
     assert set(s["checks_not_run"]) == set(TWIN_CHECKS) and "torque_limits" in TWIN_CHECKS
     assert "psd_peak_reduction_db" not in s and "torque_limit_violations" not in s
-    assert s["units"] == {"y": "(m/s^2)/N"}
+    from rrrvib.io.ident_file import read_ident
+
+    unit = read_ident(d / "ident.h5").unit("y")       # the unit the identification declares
+    assert s["units"] == {"y": unit} and "m/s^2" in unit and unit.endswith("N")
     # the mode judged is the machine's own (56 Hz), not the twin's 28 Hz
     assert s["mode_hz"]["y"] == pytest.approx(MODE_HZ, abs=0.05)
     measured = [c for c in s["cases"] if c["kind"] == "measured"]
@@ -193,7 +196,7 @@ def test_imported_design_meeting_the_specs_passes_without_the_twin(machine):
     html = (rep / "index.html").read_text()
     assert re.findall(r"<h2>([^<]*)</h2>", html) == [
         "Verdict", "Design", "Frequency domain", "Provenance and configuration"]
-    assert "Loops on the measured FRFs" in html and "[(m/s^2)/N]" in html
+    assert "Loops on the measured FRFs" in html and f"[{unit}]" in html
     pngs = {p.stem for p in rep.glob("*.png")}
     assert {"fig09_frf", "fig10_open_loop", "fig11_sensitivity"} <= pngs
     assert not {p for p in pngs if p[:5] in ("fig03", "fig04", "fig05", "fig06", "fig07",

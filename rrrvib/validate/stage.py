@@ -50,10 +50,12 @@ def data_source(ident, art: Artifact) -> str:
     The identification's ``source`` (dataset or root attribute), else the ``source`` of the
     excitation file it records as its input, else ``"twin"`` (files written before either).
     """
-    src = getattr(ident, "source", None) or _dataset(art, "source")
+    src = _dataset(art, "source")   # a file without it reads as the twin's
     if src is None:
         rec = recorded_inputs(art.attrs).get("excite") or {}
         src = excite_source(rec["path"]) if rec.get("path") else None
+    if src is None:
+        src = getattr(ident, "source", None)
     src = np.asarray(src).reshape(-1)[0] if src is not None else "twin"
     return src.decode() if isinstance(src, bytes) else str(src)
 
