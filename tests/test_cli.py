@@ -81,7 +81,7 @@ def test_seed_override_recorded_in_text():
 
 @pytest.mark.parametrize("section, table, message", [
     ("identify", {"fit_nb": "a"}, '[identify] fit_nb must be "auto" or an integer'),
-    ("identify", {"bandpass_band_hz": 5}, "[identify] bandpass_band_hz must be a list of 2"),
+    ("identify", {"bandpass_band_hz": 5}, "[identify] bandpass_band_hz must be \"auto\" or a list of 2"),
     ("synth", {"wp_s_max_db": "x"}, "[synth] wp_s_max_db must be a finite number"),
     ("synth", {"delay_samples": 1.5}, "[synth] delay_samples must be an integer"),
     ("synth", {"perturb_gain_scale": 3}, "[synth] perturb_gain_scale must be a non-empty list"),

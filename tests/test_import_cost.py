@@ -54,6 +54,8 @@ def test_identify_of_a_short_record_loads_no_solver_and_no_numba(tmp_path):
 
     case = make_case(105, name="short", excitation="random", n_samples=1024, noise_rel=0.01)
     manifest = write_robot_import(case, tmp_path)
+    # 1024 samples of noise cannot resolve the lightly damped modes: the cost, not the fit
+    (tmp_path / "loose.toml").write_text("[identify]\nfit_error_max_db = 200.0\n")
     code = ("import sys, runpy\n"
             "def run(*argv):\n"
             "    sys.argv = ['rrrvib', *argv]\n"
@@ -62,7 +64,7 @@ def test_identify_of_a_short_record_loads_no_solver_and_no_numba(tmp_path):
             "    except SystemExit as exc:\n"
             "        assert exc.code in (0, None), exc.code\n"
             f"run('import', {str(manifest)!r}, '-o', 'excite.h5', '-q')\n"
-            "run('identify', 'excite.h5', '-o', 'ident.h5', '-q')\n")
+            "run('identify', 'excite.h5', '-o', 'ident.h5', '-q', '-c', 'loose.toml')\n")
     loaded = _loaded(code, cwd=tmp_path)
     assert (tmp_path / "ident.h5").is_file() and (tmp_path / "figures").is_dir()
     assert {"control", "matplotlib", "h5py"} <= loaded

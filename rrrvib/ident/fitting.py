@@ -242,7 +242,9 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
         raise IdentificationError(
             f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
             f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
-            f"(need {100 * opts.min_reliable_fraction:.0f} %)")
+            f"(need {100 * opts.min_reliable_fraction:.0f} %): narrow [identify] fit_f_min_hz .. "
+            f"fit_f_max_hz to the band the excitation reaches, or lower coherence_min or "
+            f"min_reliable_fraction")
     auto = opts.fit_na == AUTO
     with np.errstate(divide="ignore", invalid="ignore"):
         rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)

@@ -44,7 +44,10 @@ def design_filter(opts: IdentifyOptions, fs_hz: float) -> dict:
                                       transition_hz=opts.bandpass_transition_hz, highpass_hz=hp,
                                       highpass_order=opts.bandpass_highpass_order)
     except ValueError as exc:
-        raise IdentificationError(f"[identify] band-pass design: {exc}") from None
+        raise IdentificationError(
+            f"[identify] band-pass design ({list(opts.bandpass_band_hz)} Hz at {fs_hz:g} Hz): "
+            f"{exc}; set [identify] bandpass_transition_hz > 0, or bandpass_band_hz = \"auto\" "
+            "to centre it on the resonance") from None
 
 
 def estimate_frf(u, y, fs_hz: float, opts: IdentifyOptions):

@@ -286,6 +286,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         axes_key="axes",
         check=_check_synth,
+        loops_key="loop_units",
     ),
     "validate": Schema(
         fields=(

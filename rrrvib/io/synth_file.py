@@ -67,6 +67,7 @@ def synth_tree(ident: IdentResult, designs: dict) -> dict:
     tree: dict = {
         "fs_hz": np.float64(ident.fs_hz),
         "axes": np.asarray(list(designs), dtype=str),
+        "loop_units": np.asarray([ident.unit(loop) for loop in designs], dtype=str),
         "filter": {"b": np.asarray(ident.F_ba[0], float), "a": np.asarray(ident.F_ba[1], float)},
         "controller": {}, "plant": {},
     }
