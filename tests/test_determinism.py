@@ -141,5 +141,9 @@ def test_synth_independent_of_thread_count(runs, tmp_path):
         data[threads] = _contents(out)[0]
     assert sorted(data[1]) == sorted(data[2])
     for key, a in data[1].items():
-        assert np.asarray(a).tobytes() == np.asarray(data[2][key]).tobytes(), key
+        a, b = np.asarray(a), np.asarray(data[2][key])
+        if a.dtype.kind == "O":  # strings: their bytes are object pointers, compare values
+            assert a.tolist() == b.tolist(), key
+        else:
+            assert a.tobytes() == b.tobytes(), key
     assert data[1]["controller/y/discrete/A"].shape[0] > 10
