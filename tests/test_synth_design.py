@@ -271,3 +271,31 @@ def test_closed_loop_modes_recorded_and_damped(design):
     assert spec["value"] == pytest.approx(zeta) and spec["limit"] == Specs().cl_zeta_min
     _, zeta_ol = mode_of(tip_plant(), 28.0)
     assert spec["ok"] and zeta > 3.0 * zeta_ol
+
+
+def test_design_on_a_64_configuration_identification_matches_riccati():
+    """The y loop identified on the twin's linearised 8 x 8 (q2, q3) grid
+    (``tools/grid_identification.py 8 OUT.h5 --design-npz``): its mixed-sensitivity plant has an
+    LQG-balancing Riccati solution ``Qf`` singular to rounding (eigenvalues 3e-22 .. 7), where
+    skipping the balancing left ``|B| ~ 0.1``, ``|C| ~ 2e3`` and both SDP engines failed. The
+    LMI design must be verified on all 64 fits and reach slycot's optimal gamma within 1 %."""
+    from pathlib import Path
+
+    from rrrvib.synth.lmi import _scaled_problem
+
+    z = np.load(Path(__file__).parent / "data" / "design_64_configurations.npz")
+    G_nom, W_m = ct.tf(z["num"], z["den"]), ct.tf(z["wm_num"], z["wm_den"])
+    fits = [ct.tf(b, a) for b, a in zip(z["fit_num"], z["fit_den"])]
+    F_ba, fs = (z["b"], z["a"]), float(z["fs_hz"])
+    assert len(fits) == 64 and z["q_config_rad"].shape == (64, 3)
+    lmi = design_compensator(G_nom, F_ba, W_m, fs, G_set=fits, solver="lmi")
+    ric = design_compensator(G_nom, F_ba, W_m, fs, G_set=fits, solver="riccati")
+    assert lmi.passed and ric.passed
+    assert lmi.info["steps"][0]["engine"] == "ipm" and lmi.info["steps"][0]["status"] == "optimal"
+    assert lmi.info["gamma_lmi"] == pytest.approx(ric.info["gamma_opt"], rel=0.01)
+    assert len(lmi.perturbed) >= 64 and all(p["stable"] for p in lmi.perturbed)
+    assert abs(lmi.margins.pm_deg) >= 30.0 and lmi.robust_stability["wm_t_peak"] < 1.0
+    # the LMIs are solved on a plant whose B and C are on one scale (LQG balanced)
+    plant = _scaled_problem(lmi.genplant, 1, 1, None, True).plant
+    A, B, C, _ = plant.matrices()
+    assert 0.1 < np.abs(B).max() / np.abs(C).max() < 10.0
