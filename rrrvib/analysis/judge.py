@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .margins import loop_margins, sensitivity_at_db
-from .nyquist import nyquist_check
+from .nyquist import nyquist_check, worst_step
 
 __all__ = ["margins_row", "judge_loop"]
 
@@ -59,7 +59,9 @@ def judge_loop(name, freq_hz, L, opts, *, n_open_loop_unstable=0, reliable=None,
     dict
         ``name``, ``stable``, ``encirclements``, ``nyquist_resolved``, ``pm_deg``, ``pm_hz``,
         ``gm_db``, ``gm_hz``, ``mm``, ``s_at_mode_db``, ``s_max_db``, ``s_max_hz``,
-        ``n_gain_crossings``, ``checks`` (metric -> True / False / None for not judged),
+        ``n_gain_crossings``, ``nyquist_step_hz`` (the lines ``(f_a, f_b)`` between which
+        ``1 + L`` turns the most, ``f_a = f_b`` at a closure to the real axis at either end)
+        and ``nyquist_step_deg``, ``checks`` (metric -> True / False / None for not judged),
         ``passed`` (stable and no judged check failed).
     """
     f = np.asarray(freq_hz, float)
@@ -79,8 +81,12 @@ def judge_loop(name, freq_hz, L, opts, *, n_open_loop_unstable=0, reliable=None,
         "s_max_db": _le(m["s_max_db"], opts.s_max_db),
     }
     passed = bool(ny["stable"] and all(v is not False for v in checks.values()))
+    k, step = worst_step(1.0 + L)
+    k_a, k_b = (max(k, 0), min(k + 1, f.size - 1)) if f.size else (0, 0)
+    step_hz = (float(f[k_a]), float(f[k_b])) if f.size else (np.nan, np.nan)
     return {"name": name, "stable": ny["stable"], "encirclements": ny["encirclements"],
             "nyquist_resolved": ny["resolved"], "pm_deg": m["pm_deg"], "pm_hz": m["pm_hz"],
             "gm_db": m["gm_db"], "gm_hz": m["gm_hz"], "mm": m["mm"], "s_at_mode_db": s_mode,
             "s_max_db": m["s_max_db"], "s_max_hz": m["s_max_hz"],
-            "n_gain_crossings": m["n_gain_crossings"], "checks": checks, "passed": passed}
+            "n_gain_crossings": m["n_gain_crossings"], "nyquist_step_hz": step_hz,
+            "nyquist_step_deg": float(np.degrees(step)), "checks": checks, "passed": passed}

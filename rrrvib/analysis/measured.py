@@ -13,7 +13,7 @@ from .judge import judge_loop
 from .loop import loop_points
 from .margins import sensitivity_at_db
 
-__all__ = ["measured_mode_hz", "judge_measured", "failed_checks"]
+__all__ = ["measured_mode_hz", "judge_measured", "failed_checks", "unresolved_nyquist"]
 
 #: the FRF's own mode is sought within this relative distance of the model's
 MODE_SEARCH_REL = 0.2
@@ -75,7 +75,7 @@ def failed_checks(row: dict, specs) -> list[str]:
     out = []
     if not row["stable"]:
         out.append("unstable (Nyquist)" if row.get("nyquist_resolved", True)
-                   else "stability not resolved (Nyquist)")
+                   else unresolved_nyquist(row))
     c = row["checks"]
     if c.get("pm_deg") is False:
         out.append(f"PM {row['pm_deg']:.1f} deg < {specs.pm_min_deg:g}")
@@ -85,3 +85,24 @@ def failed_checks(row: dict, specs) -> list[str]:
     if c.get("s_max_db") is False:
         out.append(f"max |S| {row['s_max_db']:.1f} dB > {specs.s_max_db:g}")
     return out
+
+
+def unresolved_nyquist(row: dict) -> str:
+    """Why the FRF's lines cannot count the encirclements of ``-1``, and what to measure.
+
+    ``1 + L`` turning by more than 90 degrees between two lines (a resonance narrower than the
+    line spacing where ``|L|`` is large) needs finer lines there; at either end of the FRF the
+    curve must be near the real axis to be closed, else the FRF must reach nearer 0 Hz or the
+    Nyquist frequency.
+    """
+    f_a, f_b = row.get("nyquist_step_hz", (np.nan, np.nan))
+    step = row.get("nyquist_step_deg", np.nan)
+    head = "stability not resolved (Nyquist)"
+    if not np.isfinite(step) or not np.isfinite(f_a):
+        return head
+    if f_a == f_b:
+        return (f"{head}: the FRF ends at {f_a:.1f} Hz with 1 + L {step / 2:.0f} deg off the "
+                "real axis; measure a band reaching nearer 0 Hz and the Nyquist frequency "
+                "([identify] f_min_hz, f_max_hz)")
+    return (f"{head}: 1 + L turns by {step:.0f} deg between the lines at {f_a:.1f} and "
+            f"{f_b:.1f} Hz; measure finer lines there (a longer record or excitation period)")

@@ -9,7 +9,12 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["encirclements", "nyquist_resolved", "nyquist_winding", "nyquist_stable",
-           "nyquist_check"]
+           "nyquist_check", "worst_step"]
+
+
+def _to_axis(z) -> float:
+    """Angle of the real half-axis an end point of ``1 + L`` is closed to."""
+    return 0.0 if z.real >= 0 else np.pi
 
 
 def encirclements(one_plus_L) -> tuple[int, float, float]:
@@ -48,9 +53,6 @@ def encirclements(one_plus_L) -> tuple[int, float, float]:
         return 0, np.inf, np.inf
     steps = np.angle(v[1:] / v[:-1])
 
-    def _to_axis(z):
-        return 0.0 if z.real >= 0 else np.pi
-
     start = np.angle(v[0] * np.exp(-1j * _to_axis(v[0])))     # from the axis to v[0]
     end = np.angle(np.exp(1j * _to_axis(v[-1])) / v[-1])      # from v[-1] back to the axis
     total = start + steps.sum() + end
@@ -58,6 +60,25 @@ def encirclements(one_plus_L) -> tuple[int, float, float]:
     n = int(np.round(half))
     max_step = max(float(np.max(np.abs(steps))), 2.0 * abs(start), 2.0 * abs(end))
     return n, max_step, float(abs(half - n))
+
+
+def worst_step(one_plus_L) -> tuple[int, float]:
+    """Where :func:`encirclements` takes its largest phase step.
+
+    Returns
+    -------
+    (k, step_rad)
+        ``k = -1``: the closure from the real axis to the first point; ``k = nf - 1``: the
+        closure from the last point; else the step between points ``k`` and ``k + 1``.
+    """
+    v = np.asarray(one_plus_L, complex)
+    if v.size < 2 or np.any(v == 0):
+        return 0, np.inf
+    steps = np.abs(np.angle(v[1:] / v[:-1]))
+    ends = [2.0 * abs(np.angle(z * np.exp(-1j * _to_axis(z)))) for z in (v[0], v[-1])]
+    cand = [(ends[0], -1), (ends[1], v.size - 1), (float(np.max(steps)), int(np.argmax(steps)))]
+    step, k = max(cand)
+    return k, float(step)
 
 
 def nyquist_resolved(max_step_rad: float, residual: float) -> bool:

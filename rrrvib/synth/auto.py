@@ -15,6 +15,12 @@ imported data the same design is carried over to the measured structure:
   the same loop, so every weighted output keeps its size;
 - relative quantities (``wp_*``, the perturbations, ``[specs]`` limits) stay as they are;
 - the sampling rate is the identification's.
+
+A design of imported data that fails ``[specs]`` on a measured FRF is tried again with the
+variants of :data:`AUTO_VARIANTS` (:func:`rrrvib.synth.stage.design_axes`), in order, the first
+that passes on every measured FRF kept: each relaxes the attenuation asked at the mode (the
+``[specs]`` limit, not the twin's margin beyond it), narrows the attenuation band and steepens
+the roll-off.
 """
 
 from __future__ import annotations
@@ -30,8 +36,8 @@ from ..options import AUTO
 from ..specs import TWIN_MODE_HZ, Specs
 from .options import SynthOptions
 
-__all__ = ["TWIN_DESIGN", "TWIN_GAIN", "AUTO_KEYS", "DesignBasis", "dominant_mode",
-           "plant_gain", "resolve_defaults", "design_loops"]
+__all__ = ["TWIN_DESIGN", "TWIN_GAIN", "AUTO_KEYS", "AutoVariant", "AUTO_VARIANTS",
+           "DesignBasis", "dominant_mode", "plant_gain", "resolve_defaults", "design_loops"]
 
 #: the twin's values of the keys that follow the plant (configs/default.toml)
 TWIN_DESIGN = {"wu_band_db": -5.0, "wu_low_hz": 20.0, "wu_low_db": 40.0, "wu_high_hz": 45.0,
@@ -45,6 +51,31 @@ _LEVEL_KEYS = ("wu_band_db", "wu_low_db", "wu_high_db")
 TWIN_GAIN = 2.36
 #: :func:`plant_gain` is the median of ``|G|`` over ``mode * (1/2 ... 2)``
 GAIN_BAND_REL = (0.5, 2.0)
+
+
+@dataclass(frozen=True)
+class AutoVariant:
+    """A variant of the ``"auto"`` design of imported data.
+
+    Attributes
+    ----------
+    name : str
+        How the verdict and the design basis name it.
+    options : dict
+        ``[synth]`` keys set over the resolved ``"auto"`` design (e.g. ``wp_s_peak_db``,
+        ``wu_order_high``).
+    """
+
+    name: str
+    options: dict
+
+
+#: tried in order when the ``"auto"`` design of imported data fails on a measured FRF
+AUTO_VARIANTS = (
+    AutoVariant("W_p -16 dB at the mode", {"wp_s_peak_db": -16.0}),
+    AutoVariant("W_p -16 dB over +-0.5 %, W_u roll-off of order 4",
+                {"wp_s_peak_db": -16.0, "wp_rel_width": 0.005, "wu_order_high": 4}),
+)
 
 
 @dataclass(frozen=True)
@@ -65,6 +96,8 @@ class DesignBasis:
         Band of the closed-loop damping check (the twin's 15-60 Hz, scaled).
     auto : tuple of str
         The keys that were ``"auto"``.
+    variant : str
+        The :class:`AutoVariant` applied (``""``: none).
     """
 
     source: str
@@ -74,11 +107,13 @@ class DesignBasis:
     gain_ratio: float
     cl_band_hz: tuple
     auto: tuple
+    variant: str = ""
 
     def as_dict(self) -> dict:
         return {"source": self.source, "mode_hz": self.mode_hz, "gain": self.gain,
                 "freq_ratio": self.freq_ratio, "gain_ratio": self.gain_ratio,
-                "cl_band_hz": list(self.cl_band_hz), "auto": list(self.auto)}
+                "cl_band_hz": list(self.cl_band_hz), "auto": list(self.auto),
+                "variant": self.variant}
 
 
 def plant_gain(G, mode_hz: float) -> float:
@@ -89,7 +124,8 @@ def plant_gain(G, mode_hz: float) -> float:
 
 
 def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "twin",
-                     band_hz=None) -> tuple[SynthOptions, Specs, DesignBasis]:
+                     band_hz=None, variant: AutoVariant | None = None
+                     ) -> tuple[SynthOptions, Specs, DesignBasis]:
     """``opts`` and ``specs`` with every ``"auto"`` replaced (see the module docstring).
 
     Parameters
@@ -102,6 +138,8 @@ def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "
     band_hz : (float, float), optional
         The identification's lines (where the dominant resonance is sought); default
         0 to infinity.
+    variant : AutoVariant, optional
+        Applied on top of the resolved values (imported data only).
 
     Returns
     -------
@@ -135,10 +173,13 @@ def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "
         else:
             v = v / gr
         values[k] = float(v)
+    if variant is not None and not twin:
+        values.update(variant.options)
     cl_band = CL_BAND_HZ if twin else tuple(fr * b for b in CL_BAND_HZ)
     basis = DesignBasis(source="twin" if twin else "import", mode_hz=float(mode),
                         gain=gain, freq_ratio=float(fr), gain_ratio=float(gr),
-                        cl_band_hz=tuple(float(b) for b in cl_band), auto=auto)
+                        cl_band_hz=tuple(float(b) for b in cl_band), auto=auto,
+                        variant=variant.name if variant is not None and not twin else "")
     return replace(opts, **values), specs.at_mode(mode), basis
 
 

@@ -275,7 +275,7 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None 
 def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
                        specs: Specs | None = None, *, solver: str | None = None, G_set=None,
                        progress=None, source: str = "twin", band_hz=None,
-                       measured=None) -> DesignResult:
+                       measured=None, variant=None) -> DesignResult:
     """Design, discretise and verify the vibration compensator.
 
     Parameters
@@ -308,6 +308,8 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
         Measured FRFs of the loop's plant; the loop on each is judged against ``specs``
         (:func:`rrrvib.analysis.measured.judge_measured`): ``verification["measured"]`` holds
         the rows and ``specs["measured_frf"]`` how many passed.
+    variant : rrrvib.synth.auto.AutoVariant, optional
+        A variant of the ``"auto"`` design of imported data.
 
     Returns
     -------
@@ -331,7 +333,8 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
     say = progress or (lambda msg: None)
     opts = SynthOptions() if opts is None else opts
     specs = Specs() if specs is None else specs
-    opts, specs, basis = resolve_defaults(opts, specs, G_nom, source=source, band_hz=band_hz)
+    opts, specs, basis = resolve_defaults(opts, specs, G_nom, source=source, band_hz=band_hz,
+                                          variant=variant)
     solver = solver or opts.solver
     dt = 1.0 / float(fs_hz)
     say("building generalized plant")

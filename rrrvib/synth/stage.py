@@ -19,7 +19,8 @@ from ..io.jsonsafe import json_safe
 from ..io.provenance import file_sha256, recorded_inputs
 from ..io.synth_file import is_verified, synth_tree
 from ..specs import Specs
-from .auto import design_loops
+from ..options import AUTO
+from .auto import AUTO_KEYS, AUTO_VARIANTS, design_loops
 from .options import SynthOptions
 
 STAGE = "synth"
@@ -51,18 +52,46 @@ def design_axes(ident: IdentResult, opts: SynthOptions, specs: Specs) -> dict:
         measured = measured_frfs(ident, axis)
         band = (float(np.min(ident.freq_hz)), float(np.max(ident.freq_hz))) \
             if ident.freq_hz is not None and np.size(ident.freq_hz) else None
+        def design(variant=None):
+            return design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, opts, specs,
+                                      G_set=m.fits, source=source, band_hz=band,
+                                      measured=measured, variant=variant)
+
         try:
-            designs[axis] = design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, opts,
-                                               specs, G_set=m.fits, source=source,
-                                               band_hz=band, measured=measured)
+            designs[axis] = design()
         except ConfigError:
             raise
         except ValueError as exc:  # SynthesisError and numerical failures
             raise SynthStageError(f"axis {axis}: {str(exc).splitlines()[0]}") from None
+        if source == "import" and measured and _variants_apply(opts):
+            designs[axis] = _first_passing(designs[axis], design)
         if not is_verified(designs[axis].verification):
             raise SynthStageError(f"axis {axis}: controller failed verification")
         check_filter_passes_mode(ident.F_ba, ident.fs_hz, designs[axis].mode_freq_hz, axis)
     return designs
+
+
+def _variants_apply(opts: SynthOptions) -> bool:
+    """The ``"auto"`` variants are tried when the user left the weights they change alone:
+    every key of :data:`~rrrvib.synth.auto.AUTO_KEYS` ``"auto"`` and ``wp_s_peak_db`` at its
+    default."""
+    return (all(getattr(opts, k) == AUTO for k in AUTO_KEYS)
+            and opts.wp_s_peak_db == SynthOptions().wp_s_peak_db)
+
+
+def _first_passing(first, design):
+    """``first`` when it passes on every measured FRF, else the first variant of
+    :data:`~rrrvib.synth.auto.AUTO_VARIANTS` whose design does (``first`` when none does)."""
+    if first.specs["measured_frf"]["ok"]:
+        return first
+    for variant in AUTO_VARIANTS:
+        try:
+            d = design(variant)
+        except (ConfigError, ValueError):
+            continue
+        if is_verified(d.verification) and d.specs["measured_frf"]["ok"]:
+            return d
+    return first
 
 
 #: the band-pass must pass the mode within this of its own peak [dB]
@@ -138,7 +167,8 @@ def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, l
         lines.append(f"{axis}: {len(rows)} measured FRF{'s' * (len(rows) > 1)}: "
                      f"{n_stable} stable, PM >= {min(r['pm_deg'] for r in rows):.1f} deg, "
                      f"|S| at the mode <= {max(r['s_at_mode_db'] for r in rows):.1f} dB, "
-                     f"max |S| <= {max(r['s_max_db'] for r in rows):.1f} dB")
+                     f"max |S| <= {max(r['s_max_db'] for r in rows):.1f} dB"
+                     + _variant_note(d))
         for r in rows:
             if not r["passed"]:
                 what = f"{r['name']}: {', '.join(failed_checks(r, sp))}"
@@ -155,6 +185,13 @@ def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, l
         return True, lines
     lines.append(f"verdict: specs not met on the measured FRFs ({what})")
     return False, lines
+
+
+def _variant_note(design) -> str:
+    """`` (auto weights: <variant>)`` when an :data:`~rrrvib.synth.auto.AUTO_VARIANTS` design
+    was kept, else ``""``."""
+    v = design.info.get("design_basis", {}).get("variant", "")
+    return f" (auto weights: {v})" if v else ""
 
 
 def _design_specs(specs: Specs, design) -> Specs:
