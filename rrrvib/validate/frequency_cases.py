@@ -13,9 +13,9 @@ import control as ct
 
 from ..analysis.freqresp import freqresp_points
 from ..analysis.judge import judge_loop
-from ..analysis.loop import closed_loop_poles, loop_points, parametric_loop
+from ..analysis.loop import closed_loop_poles, parametric_loop
 from ..analysis.lti import count_unstable_poles, discretize_plant
-from ..analysis.margins import sensitivity_at_db
+from ..analysis.measured import judge_measured
 from ..analysis.modes import mode_of
 from ..specs import Specs
 from ..axes import AXIS_INDEX
@@ -39,15 +39,6 @@ def nominal_plant_discrete(G_nom, fs_hz, delay_samples: int = 0):
     return discretize_plant(G, 1.0 / fs_hz, delay_samples)
 
 
-def _measured_mode_hz(freq_hz, P, reliable, mode_ref_hz):
-    """Peak of ``|P|`` on reliable lines within 20 % of ``mode_ref_hz`` (else ``mode_ref_hz``)."""
-    sel = reliable & (freq_hz >= 0.8 * mode_ref_hz) & (freq_hz <= 1.2 * mode_ref_hz)
-    if not np.any(sel):
-        return float(mode_ref_hz)
-    idx = np.nonzero(sel)[0]
-    return float(freq_hz[idx[int(np.argmax(np.abs(P[idx])))]])
-
-
 def _reliable(freq_hz, coherence, opts: ValidateOptions):
     lo, hi = opts.judge_band_hz
     return (np.asarray(coherence) >= opts.coherence_min) & (freq_hz >= lo) & (freq_hz <= hi)
@@ -66,13 +57,9 @@ def _judge_measured(name, kind, freq_hz, P, coh, K, n_ol, opts: ValidateOptions,
     """Row of a measured FRF: Nyquist on every line, margins and |S| on reliable lines, |S| at
     the FRF's own mode (the peak of ``|P|`` near ``mode_ref_hz``)."""
     rel = _reliable(freq_hz, coh, opts)
-    L = loop_points(P, freq_hz, K)
-    mode = _measured_mode_hz(freq_hz, P, rel, mode_ref_hz)
-    row = judge_loop(name, freq_hz, L, specs, n_open_loop_unstable=n_ol, reliable=rel,
-                     s_at_mode_db=sensitivity_at_db(freq_hz, L, mode, rel))
-    sm = row["s_at_mode_db"]
-    row["checks"]["s_at_mode_db"] = None if np.isnan(sm) else bool(sm <= specs.s_at_mode_max_db)
-    row["passed"] = bool(row["stable"] and all(v is not False for v in row["checks"].values()))
+    row, L = judge_measured(name, freq_hz, P, K, specs, mode_ref_hz=mode_ref_hz, reliable=rel,
+                            n_open_loop_unstable=n_ol)
+    mode = row["mode_hz"]
     r = _case_row(name, kind, row, mode)
     lo, hi = opts.judge_band_hz
     band = (freq_hz >= lo) & (freq_hz <= hi)
