@@ -248,10 +248,10 @@ def test_core_judges_a_loop_of_any_name_without_the_simulator(monkeypatch):
     def forbidden(*a, **k):
         raise AssertionError("the simulator ran")
 
-    monkeypatch.setattr(importlib.import_module("rrrvib.sim.simulate"), "simulate_batch",
-                        forbidden)
-    monkeypatch.setattr(importlib.import_module("rrrvib.excite.core"), "run_excitation",
-                        forbidden)
+    # both imported before either is patched: excite.core binds simulate_batch at its import
+    sim, excite = (importlib.import_module(m) for m in ("rrrvib.sim.simulate", "rrrvib.excite.core"))
+    monkeypatch.setattr(sim, "simulate_batch", forbidden)
+    monkeypatch.setattr(excite, "run_excitation", forbidden)
     design, frf, setup = _tip_case("import", loop="tip")
     K, H, f = design["tip"]["K_impl"], frf["H"], frf["freq_hz"]
     s = run_validation(design, frf, setup)["summary"]
