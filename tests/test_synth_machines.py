@@ -75,8 +75,9 @@ def test_design_verified_on_every_measured_frf(machine):
 def test_unmodelled_resonance_on_the_data_fails_with_config_and_spec_named():
     model, fs, mode, unit = MACHINES["120 Hz structure at 1024 Hz"]
     G = modal_tf(model)
-    # the second measurement holds a resonance the model lacks, 10x the plant near 190 Hz
-    w, z = 2 * np.pi * 190.0, 0.005
+    # the second measurement holds a resonance the model lacks, 10x the plant at 150 Hz, where
+    # the compensator (notch W_u 30 % wide around 120 Hz) still acts
+    w, z = 2 * np.pi * 150.0, 0.005
     extra = ct.tf([10.0 * abs(complex(G(1j * w))) * 2 * z * w * w], [1.0, 2 * z * w, w * w])
     bad = ct.tf(ct.ss(G) + ct.ss(extra))
     ident = modal_identification(G, fs, G_measured=[G, bad], unit=unit)

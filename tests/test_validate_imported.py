@@ -40,7 +40,7 @@ mode_hz = 55.0
 """
 
 #: an unmodelled resonance in the re-measurement: accelerance a s^2 / (s^2 + 2 zeta w s + w^2)
-EXTRA_MODE_HZ, EXTRA_ZETA, EXTRA_GAIN = 100.0, 0.005, 1.0
+EXTRA_MODE_HZ, EXTRA_ZETA, EXTRA_GAIN = 90.0, 0.005, 1.0
 
 
 def _tf_arrays(sys_):

@@ -6,7 +6,8 @@ import numpy as np
 
 from .lti import s_plane_poles
 
-__all__ = ["mode_of", "dominant_mode", "pole_frequencies", "ZETA_MAX"]
+__all__ = ["mode_of", "dominant_mode", "other_resonances_hz", "neighbour_distance",
+           "pole_frequencies", "ZETA_MAX"]
 
 #: largest damping ratio of a pole pair counted as a resonance by :func:`dominant_mode`
 ZETA_MAX = 0.3
@@ -39,6 +40,22 @@ def mode_of(G, freq_hint_hz: float) -> tuple[float, float]:
     k = int(np.argmin(np.abs(np.abs(p) / (2 * np.pi) - freq_hint_hz)))
     wn = abs(p[k])
     return float(wn / (2 * np.pi)), float(-p[k].real / wn)
+
+
+def other_resonances_hz(G, mode_hz: float) -> np.ndarray:
+    """Natural frequencies [Hz] of the resonances of ``G`` (complex pole pairs with damping
+    ``<= ZETA_MAX``) more than 0.1 % from ``mode_hz``, increasing."""
+    p = s_plane_poles(G)
+    wn = np.abs(p)
+    f = np.sort(wn[(p.imag > 0) & (-p.real <= ZETA_MAX * wn)] / (2 * np.pi))
+    return f[np.abs(f / mode_hz - 1.0) > 1e-3]
+
+
+def neighbour_distance(G, mode_hz: float) -> float:
+    """Relative distance ``min |f_k / mode_hz - 1|`` from ``mode_hz`` to the nearest of
+    :func:`other_resonances_hz`; ``inf`` when there is none."""
+    rel = np.abs(other_resonances_hz(G, mode_hz) / mode_hz - 1.0)
+    return float(np.min(rel)) if rel.size else float("inf")
 
 
 def pole_frequencies(sys) -> tuple[np.ndarray, np.ndarray]:

@@ -13,14 +13,18 @@ imported data the same design is carried over to the measured structure:
   ``force_gain`` is divided by ``g / g_twin``, ``g`` the plant's gain around the mode
   (:func:`plant_gain`): a plant ``c`` times stronger needs a ``c`` times weaker compensator for
   the same loop, so every weighted output keeps its size;
+- ``wu_shape``: the twin's ``"band"``; for imported data ``"notch"`` when another resonance
+  of the nominal model lies between ``wu_low_hz`` and ``wu_high_hz`` (where the band would let
+  the compensator act on it, :func:`wu_shape_for`), else ``"band"``; the notch keeps ``W_u``
+  low only within ``wu_notch_rel`` of the mode, a third of the relative gap to the nearest
+  other resonance (0.005 .. 0.3), so that the compensator leaves the neighbouring modes alone;
 - relative quantities (``wp_*``, the perturbations, ``[specs]`` limits) stay as they are;
 - the sampling rate is the identification's.
 
 A design of imported data that fails ``[specs]`` on a measured FRF is tried again with the
 variants of :data:`AUTO_VARIANTS` (:func:`rrrvib.synth.stage.design_axes`), in order, the first
 that passes on every measured FRF kept: each relaxes the attenuation asked at the mode (the
-``[specs]`` limit, not the twin's margin beyond it), narrows the attenuation band and steepens
-the roll-off.
+``[specs]`` limit, not the twin's margin beyond it), then narrows the attenuation band.
 """
 
 from __future__ import annotations
@@ -31,21 +35,29 @@ import numpy as np
 import control as ct
 
 from ..analysis.closed_loop_modes import CL_BAND_HZ
-from ..analysis.modes import dominant_mode, mode_of
+from ..analysis.modes import dominant_mode, mode_of, neighbour_distance, other_resonances_hz
 from ..options import AUTO
 from ..specs import TWIN_MODE_HZ, Specs
 from .options import SynthOptions
 
 __all__ = ["TWIN_DESIGN", "TWIN_GAIN", "AUTO_KEYS", "AutoVariant", "AUTO_VARIANTS",
-           "DesignBasis", "dominant_mode", "plant_gain", "resolve_defaults", "design_loops"]
+           "DesignBasis", "dominant_mode", "plant_gain", "wu_shape_for", "resolve_defaults",
+           "design_loops"]
 
 #: the twin's values of the keys that follow the plant (configs/default.toml)
 TWIN_DESIGN = {"wu_band_db": -5.0, "wu_low_hz": 20.0, "wu_low_db": 40.0, "wu_high_hz": 45.0,
-               "wu_high_db": 30.0, "force_gain": 0.15}
+               "wu_high_db": 30.0, "force_gain": 0.15, "wu_shape": "band", "wu_notch_rel": 0.3}
 #: the keys of :data:`TWIN_DESIGN`: frequencies [Hz], levels [dB] and the force weight
 AUTO_KEYS = tuple(TWIN_DESIGN)
 _FREQ_KEYS = ("wu_low_hz", "wu_high_hz")
 _LEVEL_KEYS = ("wu_band_db", "wu_low_db", "wu_high_db")
+#: the shape of W_u for imported data with another resonance in the twin's band (the twin's
+#: modes, 28 and 180 Hz, leave it free)
+IMPORT_WU_SHAPE = "notch"
+#: the notch's half-width is this fraction of the gap to the nearest other resonance
+NOTCH_REL_OF_GAP = 1.0 / 3.0
+#: and within these bounds (the twin's value is the upper one)
+NOTCH_REL_BOUNDS = (0.005, 0.3)
 #: :func:`plant_gain` of the twin's nominal model for the y axis (2.36 (m/s^2)/N on the
 #: default run's identification)
 TWIN_GAIN = 2.36
@@ -73,8 +85,7 @@ class AutoVariant:
 #: tried in order when the ``"auto"`` design of imported data fails on a measured FRF
 AUTO_VARIANTS = (
     AutoVariant("W_p -16 dB at the mode", {"wp_s_peak_db": -16.0}),
-    AutoVariant("W_p -16 dB over +-0.5 %, W_u roll-off of order 4",
-                {"wp_s_peak_db": -16.0, "wp_rel_width": 0.005, "wu_order_high": 4}),
+    AutoVariant("W_p -16 dB over +-0.5 %", {"wp_s_peak_db": -16.0, "wp_rel_width": 0.005}),
 )
 
 
@@ -123,6 +134,13 @@ def plant_gain(G, mode_hz: float) -> float:
     return float(np.median(np.abs(np.asarray(G(2j * np.pi * f)).reshape(-1))))
 
 
+def wu_shape_for(G_nom, mode_hz: float, low_hz: float, high_hz: float) -> str:
+    """``"notch"`` when another resonance of ``G_nom`` lies in the band ``low_hz`` ..
+    ``high_hz`` where a ``"band"`` W_u lets the compensator act, else ``"band"``."""
+    others = other_resonances_hz(G_nom, mode_hz)
+    return IMPORT_WU_SHAPE if np.any((others > low_hz) & (others < high_hz)) else "band"
+
+
 def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "twin",
                      band_hz=None, variant: AutoVariant | None = None
                      ) -> tuple[SynthOptions, Specs, DesignBasis]:
@@ -166,13 +184,21 @@ def resolve_defaults(opts: SynthOptions, specs: Specs, G_nom, *, source: str = "
         if getattr(opts, k) != AUTO:
             continue
         v = TWIN_DESIGN[k]
-        if k in _FREQ_KEYS:
+        if k == "wu_shape":
+            continue  # below: it depends on the band's corners
+        elif k == "wu_notch_rel":
+            v = v if twin else float(np.clip(NOTCH_REL_OF_GAP * neighbour_distance(G_nom, mode),
+                                             *NOTCH_REL_BOUNDS))
+        elif k in _FREQ_KEYS:
             v = v * fr
         elif k in _LEVEL_KEYS:
             v = v + 20.0 * np.log10(gr)
         else:
             v = v / gr
-        values[k] = float(v)
+        values[k] = v if isinstance(v, str) else float(v)
+    if opts.wu_shape == AUTO:
+        corners = [values.get(k, getattr(opts, k)) for k in _FREQ_KEYS]
+        values["wu_shape"] = "band" if twin else wu_shape_for(G_nom, mode, *corners)
     if variant is not None and not twin:
         values.update(variant.options)
     cl_band = CL_BAND_HZ if twin else tuple(fr * b for b in CL_BAND_HZ)

@@ -35,7 +35,8 @@ from .hinf import hinfsyn
 from .options import SynthOptions
 from .plant_checks import SynthesisError
 from .verify import bilinear_c2d, bilinear_d2c, verify_controller
-from .weights import control_weight, performance_weight, robustness_weight
+from .weights import (control_weight, notch_control_weight, performance_weight,
+                      robustness_weight)
 
 __all__ = ["DesignResult", "design_compensator",
            "filter_ss", "perturb_mode", "loop_checks",
@@ -217,9 +218,12 @@ def weight_center_hz(opts: SynthOptions, mode_hz, G_set=None) -> float:
 
 def _weights(opts: SynthOptions, mode_hz, W_m, fs_hz, tustin=None):
     W_p = performance_weight(mode_hz, opts.wp_s_peak_db, opts.wp_s_max_db, opts.wp_rel_width)
-    W_u = control_weight(opts.wu_band_db, opts.wu_low_hz, opts.wu_low_db,
-                         opts.wu_high_hz, opts.wu_high_db,
-                         order_low=opts.wu_order_low, order_high=opts.wu_order_high)
+    if opts.wu_shape == "notch":
+        W_u = notch_control_weight(mode_hz, opts.wu_band_db, opts.wu_high_db, opts.wu_notch_rel)
+    else:
+        W_u = control_weight(opts.wu_band_db, opts.wu_low_hz, opts.wu_low_db,
+                             opts.wu_high_hz, opts.wu_high_db,
+                             order_low=opts.wu_order_low, order_high=opts.wu_order_high)
     # the RS check judges |W_m T| up to Nyquist: bound W_m where the discrete W_t acts
     hi = TUSTIN_BOUND_TOP if tustin is not None else PLOT_TOP
     W_t = robustness_weight(W_m, opts.wt_scale, opts.wt_order,
@@ -304,8 +308,9 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
         ``[specs] mode_hz = "auto"`` resolve (:func:`rrrvib.synth.auto.resolve_defaults`).
     band_hz : (float, float), optional
         The identification's lines [Hz] (where an ``"auto"`` mode of imported data is sought).
-    measured : sequence of (name, freq_hz, P, reliable), optional
-        Measured FRFs of the loop's plant; the loop on each is judged against ``specs``
+    measured : sequence of (name, freq_hz, P, reliable[, model]), optional
+        Measured FRFs of the loop's plant (and the identified model of each, which fills the
+        gaps of the Nyquist count); the loop on each is judged against ``specs``
         (:func:`rrrvib.analysis.measured.judge_measured`): ``verification["measured"]`` holds
         the rows and ``specs["measured_frf"]`` how many passed.
     variant : rrrvib.synth.auto.AutoVariant, optional
@@ -395,9 +400,10 @@ def _judge_measured(K_impl, measured, specs: Specs, mode_hz: float) -> list[dict
     """One row per measured FRF (:func:`rrrvib.analysis.measured.judge_measured`)."""
     n_ol = count_unstable_poles(K_impl)
     rows = []
-    for name, freq_hz, P, reliable in measured:
+    for name, freq_hz, P, reliable, *model in measured:
         row, _ = judge_measured(name, freq_hz, P, K_impl, specs, mode_ref_hz=mode_hz,
-                                reliable=reliable, n_open_loop_unstable=n_ol)
+                                reliable=reliable, n_open_loop_unstable=n_ol,
+                                model=model[0] if model else None)
         rows.append(row)
     return rows
 

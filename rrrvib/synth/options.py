@@ -69,6 +69,13 @@ class SynthOptions(Options):
     #: W_u at infinity [dB] (the twin's: 30)
     wu_high_db: float | str = auto_option(kind="float", lo=-DB_MAX, hi=DB_MAX)
     wu_order_high: int = option(2, lo=0, hi=10)
+    #: W_u's shape: "band" (low at wu_low_hz .. wu_high_hz, rising to wu_low_db below and
+    #: wu_high_db above) or "notch" (wu_band_db at the mode, wu_high_db elsewhere, half-width
+    #: wu_notch_rel); "auto": "band" for the twin's data, "notch" for imported data
+    wu_shape: str = auto_option(kind="str", choices=("band", "notch"))
+    #: relative half-width of the "notch" W_u ("auto": a third of the relative distance from
+    #: the mode to the nearest other resonance of the nominal model, within 0.005 .. 0.3)
+    wu_notch_rel: float | str = auto_option(kind="float", lo=0.0, lo_open=True, hi=1.0)
     #: W_t = wt_scale * W_m in synthesis
     wt_scale: float = option(1.0, lo=0.0, hi=1e6)
     #: W_t: real zero/pole pairs of an upper bound of |W_m| (0: W_m as identified)

@@ -80,9 +80,10 @@ def _variants_apply(opts: SynthOptions) -> bool:
 
 
 def _first_passing(first, design):
-    """``first`` when it passes on every measured FRF, else the first variant of
+    """``first`` when it passes on every measured FRF (or fails only where the lines are too
+    coarse for the Nyquist count), else the first variant of
     :data:`~rrrvib.synth.auto.AUTO_VARIANTS` whose design does (``first`` when none does)."""
-    if first.specs["measured_frf"]["ok"]:
+    if first.specs["measured_frf"]["ok"] or _lines_too_coarse(first):
         return first
     for variant in AUTO_VARIANTS:
         try:
@@ -92,6 +93,15 @@ def _first_passing(first, design):
         if is_verified(d.verification) and d.specs["measured_frf"]["ok"]:
             return d
     return first
+
+
+def _lines_too_coarse(design) -> bool:
+    """Whether every measured FRF the design fails on fails only because its lines cannot
+    count the Nyquist encirclements (no other weights can change that)."""
+    failed = [r for r in design.verification.get("measured") or [] if not r["passed"]]
+    return bool(failed) and all(not r.get("nyquist_resolved", True) and
+                                all(v is not False for k, v in r["checks"].items()
+                                    if k != "stable") for r in failed)
 
 
 #: the band-pass must pass the mode within this of its own peak [dB]
@@ -114,21 +124,25 @@ def check_filter_passes_mode(F_ba, fs_hz: float, mode_hz: float, loop: str) -> N
 
 
 def measured_frfs(ident, loop: str) -> list | None:
-    """``(name, freq_hz, P, reliable)`` of the loop's measured FRF in every configuration;
-    reliable lines have coherence >= :data:`COHERENCE_MIN` (all lines without coherence);
-    ``None`` when the identification holds no FRF."""
+    """``(name, freq_hz, P, reliable, model)`` of the loop's measured FRF in every
+    configuration; reliable lines have coherence >= :data:`COHERENCE_MIN` (all lines without
+    coherence); ``model`` is the configuration's fit (the nominal model when the fits are not
+    one per configuration); ``None`` when the identification holds no FRF."""
     if ident.freq_hz is None or ident.H is None or not np.size(ident.freq_hz):
         return None
     f = np.asarray(ident.freq_hz, float)
     n_cfg = int(np.shape(ident.H)[0])
     coh = _loop_coherence(ident, loop)
+    m = ident.models[loop]
+    fits = list(m.fits or [])
     out = []
     for c in range(n_cfg):
         P = np.asarray(ident.frf(c, loop), complex)
         rel = np.isfinite(P) & (np.abs(P) > 0)
         if coh is not None:
             rel &= coh[c] >= COHERENCE_MIN
-        out.append((f"{loop}: config {c:02d}", f, P, rel))
+        out.append((f"{loop}: config {c:02d}", f, P, rel,
+                    fits[c] if len(fits) == n_cfg else m.G_nom))
     return out
 
 
@@ -168,7 +182,7 @@ def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, l
                      f"{n_stable} stable, PM >= {min(r['pm_deg'] for r in rows):.1f} deg, "
                      f"|S| at the mode <= {max(r['s_at_mode_db'] for r in rows):.1f} dB, "
                      f"max |S| <= {max(r['s_max_db'] for r in rows):.1f} dB"
-                     + _variant_note(d))
+                     + _filled_note(rows) + _variant_note(d))
         for r in rows:
             if not r["passed"]:
                 what = f"{r['name']}: {', '.join(failed_checks(r, sp))}"
@@ -185,6 +199,13 @@ def measured_verdict(designs: dict, specs: Specs, accept: bool) -> tuple[bool, l
         return True, lines
     lines.append(f"verdict: specs not met on the measured FRFs ({what})")
     return False, lines
+
+
+def _filled_note(rows) -> str:
+    """``, Nyquist with N gaps between lines filled by the fit`` when the count needed the
+    model between lines (:func:`rrrvib.analysis.measured.refined_loop`), else ``""``."""
+    n = sum(int(r.get("nyquist_filled_gaps", 0)) for r in rows)
+    return f", Nyquist with {n} gap{'s' * (n > 1)} between lines filled by the fit" if n else ""
 
 
 def _variant_note(design) -> str:

@@ -12,7 +12,8 @@ import control as ct
 
 from ..ident.uncertainty import bounding_weight
 
-__all__ = ["performance_weight", "control_weight", "robustness_weight", "db"]
+__all__ = ["performance_weight", "control_weight", "notch_control_weight", "robustness_weight",
+           "db"]
 
 
 def db(x) -> np.ndarray:
@@ -121,6 +122,47 @@ def control_weight(band_db: float, low_hz: float, low_db: float, high_hz: float,
     if order_high > 0 and high_db > band_db:
         w = w * _lead(high_hz, _undb(high_db - band_db), order_high)
     return ct.tf(w)
+
+
+def notch_control_weight(center_hz: float, band_db: float, out_db: float,
+                         rel_width: float) -> ct.TransferFunction:
+    """Control weight ``W_u`` on ``K S`` that lets the compensator act only near one mode.
+
+    Parameters
+    ----------
+    center_hz : float
+        The mode to attenuate [Hz].
+    band_db : float
+        ``|W_u|`` at ``center_hz`` [dB] (the bound on ``|K S|`` there is ``-band_db``).
+    out_db : float
+        ``|W_u|`` far from ``center_hz`` [dB], at DC and at infinity.
+    rel_width : float
+        Relative half-width of the notch (the damping ratio of the weight's poles):
+        ``|W_u|`` is within 3 dB of ``out_db`` about ``rel_width`` away from ``center_hz``.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``W_u(s) = k (s^2 + 2 zeta_n w s + w^2) / (s^2 + 2 zeta_d w s + w^2)``, ``k =
+        10^(out_db/20)``, ``zeta_d = rel_width``, ``zeta_n = zeta_d 10^((band_db -
+        out_db)/20)``: stable, minimum phase, biproper, two states.
+
+    Notes
+    -----
+    A structure with other lightly damped modes near the one to attenuate gives them loop gain
+    through any compensator that is active over a band (:func:`control_weight`); with this
+    weight the controller's activity is confined to the mode, the notch narrower than the gap
+    to the nearest other mode (:func:`rrrvib.synth.auto.resolve_defaults`).
+    """
+    if not band_db < out_db:
+        raise ValueError("notch_control_weight: band_db must be below out_db")
+    if rel_width <= 0:
+        raise ValueError("notch_control_weight: rel_width must be positive")
+    w = 2.0 * np.pi * center_hz
+    k = _undb(out_db)
+    zd = float(rel_width)
+    zn = zd * _undb(band_db - out_db)
+    return ct.tf([k, 2 * zn * w * k, w * w * k], [1.0, 2 * zd * w, w * w])
 
 
 def robustness_weight(W_m, scale: float = 1.0, order: int = 0,

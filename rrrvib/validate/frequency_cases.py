@@ -45,20 +45,22 @@ def _reliable(freq_hz, coherence, opts: ValidateOptions):
 
 
 def _case_row(name, kind, row, mode_hz):
-    keys = ("stable", "encirclements", "nyquist_resolved", "pm_deg", "pm_hz", "gm_db", "gm_hz",
-            "mm", "s_at_mode_db", "s_max_db", "s_max_hz", "n_gain_crossings", "checks", "passed")
+    keys = ("stable", "encirclements", "nyquist_resolved", "nyquist_filled_gaps", "pm_deg",
+            "pm_hz", "gm_db", "gm_hz", "mm", "s_at_mode_db", "s_max_db", "s_max_hz",
+            "n_gain_crossings", "checks", "passed")
     out = {"name": name, "kind": kind, "mode_hz": mode_hz}
-    out.update({k: row[k] for k in keys})
+    out.update({k: row.get(k, 0) if k == "nyquist_filled_gaps" else row[k] for k in keys})
     return out
 
 
 def _judge_measured(name, kind, freq_hz, P, coh, K, n_ol, opts: ValidateOptions, specs: Specs,
-                    mode_ref_hz):
-    """Row of a measured FRF: Nyquist on every line, margins and |S| on reliable lines, |S| at
-    the FRF's own mode (the peak of ``|P|`` near ``mode_ref_hz``)."""
+                    mode_ref_hz, model=None):
+    """Row of a measured FRF: Nyquist on every line (gaps too coarse to count filled by
+    ``model``'s shape), margins and |S| on reliable lines, |S| at the FRF's own mode (the peak
+    of ``|P|`` near ``mode_ref_hz``)."""
     rel = _reliable(freq_hz, coh, opts)
     row, L = judge_measured(name, freq_hz, P, K, specs, mode_ref_hz=mode_ref_hz, reliable=rel,
-                            n_open_loop_unstable=n_ol)
+                            n_open_loop_unstable=n_ol, model=model)
     mode = row["mode_hz"]
     r = _case_row(name, kind, row, mode)
     lo, hi = opts.judge_band_hz
@@ -161,7 +163,8 @@ def axis_cases(axis: str, d: dict, frf: dict, fs: float, opts: ValidateOptions, 
     nom_idx = 0
     if loop_channel(frf, axis) is not None:
         rows, arr["measured"] = _measured_set(axis, "measured", lambda i: f"{axis}: config {i:02d}",
-                                              frf, K, n_ol_K, opts, specs, mode_nom)
+                                              frf, K, n_ol_K, opts, specs, mode_nom,
+                                              d.get("G_nom"))
         cases += rows
         if d.get("G_nom") is not None:
             nom_idx = _nominal_config_index(frf, axis, d["G_nom"], arr["measured"]["reliable"])
@@ -170,17 +173,21 @@ def axis_cases(axis: str, d: dict, frf: dict, fs: float, opts: ValidateOptions, 
     return cases, arr, mode_nom, nom_idx
 
 
-def _measured_set(axis, kind, name_of, frf, K, n_ol_K, opts, specs, mode_ref_hz):
-    """Rows and curves of the loop on every configuration of one set of measured FRFs."""
+def _measured_set(axis, kind, name_of, frf, K, n_ol_K, opts, specs, mode_ref_hz, G_nom=None):
+    """Rows and curves of the loop on every configuration of one set of measured FRFs; the
+    Nyquist gaps of configuration ``i`` are filled by the set's own fit of it (``G_nom`` when
+    the set holds no fit per configuration)."""
     ai, ch = loop_channel(frf, axis)
     f_meas = np.asarray(frf["freq_hz"], float)
     P_m = np.asarray(frf["H"], complex)[:, ai, ch]
     coh = np.asarray(frf["coherence"], float)[:, ai, ch]
     q_cfg = np.asarray(frf["q_config_rad"], float)
+    fits = list((frf.get("fits") or {}).get(axis) or [])
+    models = fits if len(fits) == P_m.shape[0] else [G_nom] * P_m.shape[0]
     rows, Ls, rel_all = [], [], []
     for i in range(P_m.shape[0]):
         r, L_i, rel = _judge_measured(name_of(i), kind, f_meas, P_m[i], coh[i], K, n_ol_K,
-                                      opts, specs, mode_ref_hz)
+                                      opts, specs, mode_ref_hz, models[i])
         r["q_config_rad"] = q_cfg[i].tolist() if q_cfg.ndim == 2 and i < len(q_cfg) else []
         rows.append(r)
         Ls.append(L_i)
@@ -226,7 +233,7 @@ def extra_cases(axis: str, d: dict, extra: list, opts: ValidateOptions, specs: S
         rows, arr = _measured_set(
             axis, "extra", (lambda i, label=label: f"{axis}: {label}" if n_cfg == 1
                             else f"{axis}: {label} config {i:02d}"),
-            frf, K, n_ol_K, opts, specs, mode_hz)
+            frf, K, n_ol_K, opts, specs, mode_hz, d.get("G_nom"))
         for r in rows:
             r["source_file"] = label
         cases += rows
