@@ -80,7 +80,11 @@ def _identify(art: Artifact) -> list[str]:
         modes = ", ".join(f"{_span(f_hz[:, m], '.1f')} Hz (zeta {_span(zeta[:, m], '.3f')})"
                           for m in range(f_hz.shape[1]))
         nominal = int(art.get(f"nominal/{axis}")["@attrs"]["config_index"])
-        line = f"{axis}: modes {modes}; nominal configuration {nominal} ({_q(q[nominal])})"
+        n_cfg = f_hz.shape[0]
+        line = f"{axis}: modes {modes}"
+        if n_cfg > 1 or q.ndim == 2 and q.shape[1]:   # one configuration without angles: no q
+            where = f" ({_q(q[nominal])})" if q.ndim == 2 and q.shape[1] else ""
+            line += f"; nominal configuration {nominal}{where}"
         if "fit_error_db" in fit:
             err = np.asarray(fit["fit_error_db"], float)
             worst = int(np.nanargmax(err))
