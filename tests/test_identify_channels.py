@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from rrrvib.channels import Channels, twin_channels
-from rrrvib.ident.identify import IdentificationError, identify
+from rrrvib.ident.bands import resolve_frequency_bands
+from rrrvib.ident.identify import IdentificationError, estimate_mimo, identify, mimo_estimator
 from rrrvib.ident.options import IdentifyOptions
 from rrrvib.testing.corpus import INPUT_UNITS, OUTPUT_UNITS, make_case
 
@@ -74,7 +75,8 @@ TOL = {
     "odd_multisine_4": 0.01,     # 0.0050
     "hadamard_2x8": 0.01,        # 0.0027 (2 experiments x 8 periods)
     "zippered_measured": 0.01,   # 0.0036 on each input's own lines
-    "random_2x8": 0.6,           # 0.40: H1's Hann-window bias at the peaks
+    "random_2x8": 0.25,          # 0.183: the local polynomial's bias at the peaks
+    "random_2x8_h1": 0.6,        # 0.40: H1's Hann-window bias at the peaks
 }
 
 
@@ -245,14 +247,80 @@ def test_two_inputs_zippered_one_experiment():
     assert _accuracy(case, res, ~measured)["within_3sd"] > 0.98
 
 
-def test_two_random_inputs_eight_outputs_h1():
-    case = _two_modes(18, excitation="random", n_samples=65536, fs_hz=2000.0, n_in=2, n_out=8)
-    # the estimate is judged here, not the fit (its auto orders chase the Hann bias at the peaks)
+def _peak_errors(case, f, H):
+    """Per mode of the truth, the largest relative error of ``H`` (nf, n_out, n_in) over the
+    lines within 3 of the mode, on the entries whose peak there is at least a tenth of their
+    largest."""
+    truth = case.model.frf_zoh(f, case.fs_hz)
+    out = []
+    for fm in case.model.freq_hz:
+        k = int(np.argmin(np.abs(f - fm)))
+        near = slice(max(k - 3, 0), k + 4)
+        strong = np.abs(truth[k]) >= 0.1 * np.abs(truth).max(axis=0)
+        rel = np.max(np.abs(H[near] - truth[near]) / np.abs(truth[near]), axis=0)
+        out.append(float(rel[strong].max()))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def random_2x8():
+    return _two_modes(18, excitation="random", n_samples=65536, fs_hz=2000.0, n_in=2, n_out=8)
+
+
+def test_two_random_inputs_eight_outputs_lpm(random_2x8):
+    case = random_2x8
+    # the estimate is judged here, not the fit (its auto orders chase the noise of an output
+    # near an antiresonance over 600-900 Hz)
     res = identify(case_channels(case), OPTS(2000.0, fit_error_max_db=100.0))
+    assert res["channels"]["estimator"] == "lpm_mimo"
+    assert res["freq_hz"][1] - res["freq_hz"][0] == 2000.0 / 65536  # the full record's lines
+    acc = _accuracy(case, res)
+    assert acc["rel_strong"] < TOL["random_2x8"]    # the local polynomial's bias at the peaks
+    assert 0.7 < acc["err2_over_var"] < 2.5 and acc["within_3sd"] > 0.99   # 1.56, 0.998
+    # at the modes (100.3 Hz, zeta 0.0019; 208.7 Hz, 0.0012): measured 0.108, 0.085 here,
+    # 0.40, 0.25 by H1 with the input cross-spectral matrix (Hann segments of 16384 samples)
+    lpm = _peak_errors(case, res["freq_hz"], res["H"][0].transpose(2, 1, 0))
+    f, H, _, _ = estimate_mimo(case.u, case.y, case.fs_hz,
+                               resolve_frequency_bands(OPTS(2000.0, estimator="h1"), 2000.0))
+    h1 = _peak_errors(case, f, H)
+    assert np.all(lpm < 0.15) and np.all(h1 > 0.2) and np.all(lpm < h1 / 2)
+
+
+def test_two_random_inputs_h1_when_asked_or_too_few_lines(random_2x8):
+    case = random_2x8
+    res = identify(case_channels(case), OPTS(2000.0, estimator="h1", fit_error_max_db=100.0))
     assert res["channels"]["estimator"] == "h1_mimo"
     acc = _accuracy(case, res)
-    assert acc["rel_strong"] < TOL["random_2x8"]    # Hann segments: bias at the peaks
+    assert acc["rel_strong"] < TOL["random_2x8_h1"]    # Hann segments: bias at the peaks
     assert 0.7 < acc["err2_over_var"] < 2.5 and acc["within_3sd"] > 0.95   # 1.78, 0.982
+    # 20 windows of 17 lines (two inputs) need 340 lines in the fit band; the single-input
+    # LPM's 20 windows of 13 lines, 260: 1024 samples at 1 kHz over 20-320 Hz hold 307
+    opts = resolve_frequency_bands(OPTS(1000.0, fit_f_max_hz=320.0), 1000.0)
+    assert mimo_estimator(1024, 2, 1, 1000.0, opts) == "h1_mimo"
+    assert mimo_estimator(1024, 1, 1, 1000.0, opts) == "lpm_mimo"
+    assert mimo_estimator(1024, 2, 2, 1000.0, opts) == "lpm_mimo"   # 13 lines per window
+    assert mimo_estimator(1200, 2, 1, 1000.0, opts) == "lpm_mimo"   # 360 lines
+    short = _two_modes(21, excitation="random", n_samples=1024, fs_hz=1000.0, n_in=2, n_out=2)
+    f, H, coh, var = estimate_mimo(short.u, short.y, 1000.0, opts)
+    assert H.shape == (f.size, 2, 2) and f[1] - f[0] == 1000.0 / (1024 // 8)  # N / 8 segments
+
+
+def test_corpus_machine_two_random_inputs_eight_outputs():
+    """A corpus-like machine (five modes 51-234 Hz, zeta 0.0016-0.0093, 2 inputs x 8 outputs,
+    white noise inputs, 1 % sensor noise), identified with the defaults of imported data: modes
+    within 0.5 % and zeta within 25 % (measured 0.010 % and 2.1 %; H1 with the input
+    cross-spectral matrix finds no plausible model of this record)."""
+    case = make_case(111, fs_hz=2000.0, excitation="random", n_samples=32768, n_in=2, n_out=8,
+                     noise_rel=0.01)
+    res = identify(case_channels(case), OPTS(2000.0))
+    assert res["channels"]["estimator"] == "lpm_mimo"
+    f_true, z_true = case.model.freq_hz, case.model.zeta
+    for loop in res["axes"]:
+        f = np.ravel(res[loop]["modal_freq_hz"])
+        z = np.ravel(res[loop]["modal_zeta"])
+        assert f.size == f_true.size
+        np.testing.assert_allclose(f, f_true, rtol=0.005)
+        np.testing.assert_allclose(z, z_true, rtol=0.25)
 
 
 # --- refusals -------------------------------------------------------------------------------
@@ -267,6 +335,14 @@ def test_zero_or_constant_channels_are_refused_by_name():
     case.y[0, :, 2] = 1.5
     with pytest.raises(IdentificationError, match="configuration 1: output 'accel3' is zero or "
                                                   "constant"):
+        identify(case_channels(case), OPTS(1000.0))
+
+
+def test_fully_correlated_random_inputs_are_refused():
+    case = _two_modes(20, excitation="random", n_samples=8192, n_in=2, n_out=2)
+    case.u[:, :, 1] = -0.5 * case.u[:, :, 0]
+    with pytest.raises(IdentificationError, match="configuration 1: the inputs are fully "
+                                                  "correlated on some lines"):
         identify(case_channels(case), OPTS(1000.0))
 
 

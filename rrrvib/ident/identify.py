@@ -8,7 +8,9 @@ uncertainty weight; plus the accelerometer band-pass (Fig. 8).
 The FRF estimator follows the records: experiments that each drive one input (the twin) are
 estimated one at a time, by the configured local polynomial / rational or H1 estimator;
 experiments that drive several inputs at once by a multi-input estimate over the
-configuration's experiments (H1 with the input cross-spectral matrix); periodic excitation
+configuration's experiments (the local polynomial method in multi-input form, its experiments
+stacked as extra equations; H1 with the input cross-spectral matrix when the estimator is
+``h1`` or the record holds too few lines for the local window); periodic excitation
 (declared ``period_samples`` or detected) over whole periods on its excited lines only (half
 periods of an odd-line, anti-periodic input), with the noise variance from the period-to-period
 variation. docs/identification.md.
@@ -23,7 +25,8 @@ import numpy as np
 
 from ..channels import Channels, twin_channels
 from ..signal import (accelerometer_bandpass, detect_period, fill_interleaved, frf_h1,
-                      frf_h1_mimo, frf_lpm, frf_lrm, frf_periodic, repetition_error)
+                      frf_h1_mimo, frf_lpm, frf_lpm_mimo, frf_lrm, frf_periodic,
+                      lpm_mimo_bandwidth, repetition_error)
 from ..options import AUTO
 from .bands import auto_bandpass_band, resolve_frequency_bands
 from .errors import IdentificationError
@@ -34,6 +37,9 @@ from .options import IdentifyOptions
 DECLARED_PERIOD_RTOL = 0.25
 #: the multi-input H1 of a record shorter than 2 h1_nperseg uses segments of N / this
 MIMO_SEGMENTS = 8
+#: the multi-input LPM needs this many local windows in the fit band (as the single-input
+#: estimators' record check); fewer: multi-input H1
+LPM_WINDOWS_IN_FIT_BAND = 20
 
 
 def design_filter(opts: IdentifyOptions, fs_hz: float) -> dict:
@@ -91,15 +97,36 @@ def estimate_periodic(u, y, fs_hz: float, period: int, opts: IdentifyOptions):
     return f, H, signal_to_total(H, var), var
 
 
+def mimo_estimator(n_samples: int, n_in: int, n_exp: int, fs_hz: float,
+                   opts: IdentifyOptions) -> str:
+    """The estimator of random records driving several inputs at once: ``"lpm_mimo"`` (the
+    local polynomial method, :func:`rrrvib.signal.frf_lpm_mimo`, for the ``lpm`` and ``lrm``
+    estimators) when the fit band holds :data:`LPM_WINDOWS_IN_FIT_BAND` windows of its width
+    (:func:`rrrvib.signal.lpm_mimo_bandwidth`), else ``"h1_mimo"``; ``"h1_mimo"`` for the
+    ``h1`` estimator."""
+    if opts.estimator == "h1":
+        return "h1_mimo"
+    R = lpm_mimo_bandwidth(n_in, n_exp, opts.lpm_order, opts.lpm_bandwidth)
+    lines = n_samples * (opts.fit_f_max_hz - opts.fit_f_min_hz) / fs_hz
+    return "lpm_mimo" if lines >= LPM_WINDOWS_IN_FIT_BAND * (2 * R + 1) else "h1_mimo"
+
+
 def estimate_mimo(u, y, fs_hz: float, opts: IdentifyOptions):
     """``(f, H (nf, n_out, n_in), coh, var)`` of random records driving several inputs at
-    once (``u`` (n_exp, n, n_in)): H1 with the input cross-spectral matrix, segments pooled
-    over the experiments; ``coh`` is each output's multiple coherence (the same for every
-    input)."""
-    n, n_in = np.shape(u)[1], np.shape(u)[2]
-    nperseg = opts.h1_nperseg if n >= 2 * opts.h1_nperseg else max(16, n // MIMO_SEGMENTS)
-    f, H, coh, var = frf_h1_mimo(u, y, fs_hz, window=opts.h1_window, nperseg=nperseg,
-                                 return_var=True)
+    once (``u`` (n_exp, n, n_in)), by :func:`mimo_estimator`'s choice: the multi-input local
+    polynomial method with the experiments stacked as extra equations (window widened to keep
+    the single-input LPM's degrees of freedom), or H1 with the input cross-spectral matrix,
+    segments pooled over the experiments; ``coh`` is each output's multiple coherence (the
+    same for every input)."""
+    n_exp, n, n_in = np.shape(u)
+    if mimo_estimator(n, n_in, n_exp, fs_hz, opts) == "lpm_mimo":
+        R = lpm_mimo_bandwidth(n_in, n_exp, opts.lpm_order, opts.lpm_bandwidth)
+        f, H, coh, var = frf_lpm_mimo(u, y, fs_hz, bandwidth=R, order=opts.lpm_order,
+                                      f_min_hz=opts.f_min_hz, f_max_hz=opts.f_max_hz)
+    else:
+        nperseg = opts.h1_nperseg if n >= 2 * opts.h1_nperseg else max(16, n // MIMO_SEGMENTS)
+        f, H, coh, var = frf_h1_mimo(u, y, fs_hz, window=opts.h1_window, nperseg=nperseg,
+                                     return_var=True)
     keep = _in_band(f, opts)
     coh = np.repeat(np.nan_to_num(coh[keep])[:, :, None], n_in, axis=2)
     return f[keep], H[keep], coh, var[keep]
@@ -359,7 +386,7 @@ def _channel_info(ch: Channels, loops, period: int, opts: IdentifyOptions) -> di
     elif ch.drives is not None:
         estimator = opts.estimator
     else:
-        estimator = "h1_mimo"
+        estimator = mimo_estimator(np.shape(ch.u)[2], len(d), ch.n_exp, ch.fs_hz, opts)
     return {"inputs": [ch.input_names[i] for i in d],
             "input_kinds": [ch.input_kinds[i] for i in d],
             "input_units": [ch.input_units[i] for i in d],

@@ -10,6 +10,8 @@
   period-to-period variation, zippered inputs.
 - :func:`frf_lpm`, :func:`frf_lrm` -- leakage-free local polynomial / rational
   estimators on the full-record DFT.
+- :func:`frf_lpm_mimo`, :func:`lpm_mimo_bandwidth` -- the local polynomial method for several
+  simultaneously driven inputs, over one or several experiments.
 """
 
 from .yulewalk import yulewalk
@@ -18,9 +20,11 @@ from .spectral import frf_h1, frf_h1_mimo, h1_variance, tfestimate, welch_segmen
 from .periodic import (detect_period, excited_lines, fill_interleaved, frf_periodic,
                        repetition_error)
 from .local_models import frf_lpm, frf_lrm
+from .lpm_mimo import frf_lpm_mimo, lpm_mimo_bandwidth
 
 __all__ = [
     "yulewalk", "accelerometer_bandpass", "magnitude_db_at", "tfestimate", "frf_h1",
     "frf_h1_mimo", "h1_variance", "welch_segment_count", "frf_lpm", "frf_lrm",
+    "frf_lpm_mimo", "lpm_mimo_bandwidth",
     "frf_periodic", "detect_period", "excited_lines", "fill_interleaved", "repetition_error",
 ]

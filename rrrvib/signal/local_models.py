@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .records import band_lines
+
 __all__ = ["frf_lpm", "frf_lrm"]
 
 
@@ -49,12 +51,7 @@ def _prepare(u, y, fs, bandwidth, order, f_min_hz, f_max_hz, n_extra):
     U = np.fft.rfft(u) / scale
     Y = np.fft.rfft(y2, axis=0) / scale
     nyq = U.size - 1
-    df = fs / n
-    k_lo = 1 if f_min_hz is None else max(0, int(np.ceil(f_min_hz / df - 1e-9)))
-    k_hi = nyq if f_max_hz is None else min(nyq, int(np.floor(f_max_hz / df + 1e-9)))
-    if k_hi < k_lo:
-        raise ValueError(f"empty frequency range [{f_min_hz}, {f_max_hz}] Hz")
-    k = np.arange(k_lo, k_hi + 1)
+    k, df = band_lines(n, fs, f_min_hz, f_max_hz)
     centre = np.clip(k, R, nyq - R)
     idx = centre[:, None] + np.arange(-R, R + 1)[None, :]
     return k, df, U, Y, idx, centre, R, order, squeeze, n_par

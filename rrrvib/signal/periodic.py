@@ -15,22 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .records import as_records
+
 __all__ = ["detect_period", "repetition_error", "excited_lines", "frf_periodic",
            "fill_interleaved"]
-
-
-def _channels(x, name: str) -> np.ndarray:
-    """``x`` as ``(n_exp, n, p)`` floats."""
-    x = np.asarray(x, dtype=float)
-    if x.ndim == 1:
-        x = x[None, :, None]
-    elif x.ndim == 2:
-        x = x[None]
-    elif x.ndim != 3:
-        raise ValueError(f"{name} must have shape (n,), (n, p) or (n_exp, n, p), got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} contains non-finite values")
-    return x
 
 
 def _repetition(x: np.ndarray, shifts: np.ndarray):
@@ -61,7 +49,7 @@ def repetition_error(u, period: int) -> float:
     repeats exactly with ``period``; about 1: it does not); the smaller of the periodic error
     and, over half the period, the anti-periodic one. NaN when the record holds fewer than two
     periods and does not change sign after half of one (nothing to compare)."""
-    x = _channels(u, "u")
+    x = as_records(u, "u")
     period = int(period)
     shift = np.array([period])
     if x.shape[1] < 2 * period:
@@ -109,7 +97,7 @@ def detect_period(u, *, rtol: float = 1e-2, min_period: int = 8) -> int:
     noise; ``rho_anti`` is the same with ``u(t + N) + u(t)``. All shifts at once from one FFT
     autocorrelation.
     """
-    x = _channels(u, "u")
+    x = as_records(u, "u")
     n = x.shape[1]
     if n < 2 * min_period:
         raise ValueError(f"record of {n} samples is too short to hold two periods")
@@ -176,7 +164,7 @@ def excited_lines(u, period: int, *, rel_power: float = 1e-3, n_skip: int = 0):
         True when every excited line is odd (an anti-periodic excitation over half a period,
         whose even lines show the system's even nonlinear distortions and noise).
     """
-    x = _channels(u, "u")
+    x = as_records(u, "u")
     power = np.abs(_period_spectra(x, int(period), n_skip).mean(axis=1)) ** 2
     power = power.max(axis=(0, 2))
     power[0] = 0.0
@@ -266,8 +254,8 @@ def frf_periodic(u, y, fs, *, period: int | None = None, n_skip: int = 0,
     """
     squeeze_in = np.ndim(u) == 1
     squeeze_out = np.ndim(y) == 1
-    x = _channels(u, "u")
-    yy = _channels(y, "y")
+    x = as_records(u, "u")
+    yy = as_records(y, "y")
     if x.shape[:2] != yy.shape[:2]:
         raise ValueError(f"u and y must have the same experiments and samples, got "
                          f"{x.shape[:2]} and {yy.shape[:2]}")
