@@ -614,6 +614,8 @@ CASES = {
     "siso_random_csv_6digits": (dict(seed=110, fs_hz=1024.0, excitation="random",
                                      n_samples=20000, noise_rel=0.01),
                                 dict(fmt="csv", time_digits=6)),
+    "mimo2x8_random_mat73": (dict(seed=111, fs_hz=2000.0, excitation="random", n_samples=65536,
+                                  n_in=2, n_out=8, noise_rel=0.01), dict(fmt="mat73")),
 }
 
 
