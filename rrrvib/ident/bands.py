@@ -3,7 +3,16 @@
 For imported data (:data:`~rrrvib.ident.options.IMPORT_DEFAULTS`):
 
 - ``f_max_hz = "auto"``: :data:`~rrrvib.nyquist_fractions.EXCITE_TOP` of the sampling rate
-  (0.45 fs, below the anti-aliasing roll-off); ``fit_f_max_hz = "auto"``: ``f_max_hz``;
+  (0.45 fs, below the anti-aliasing roll-off): the band the FRF is estimated on;
+- ``fit_f_max_hz = "auto"``: the top of the band the data support (:func:`usable_band_top`),
+  found on the FRF of the first configuration: the end of the highest run of
+  ``BAND_RUN_LINES`` consecutive reliable lines (coherence ``>= coherence_min``) in
+  ``fit_f_min_hz .. f_max_hz`` below which at least ``min_reliable_fraction`` of the lines
+  are reliable, the lowest over the loops. Periodic excitation is estimated on its excited lines
+  only, so the band ends at the excited lines' top at most (a sweep or multisine over part of
+  the range); with random excitation (or a band wider than the response reaches) it ends where
+  the response sinks into the sensor noise (a displacement falls as 1/omega^2), and a resonance
+  that stands out of the noise beyond a gap keeps the band up to it while the fraction holds;
 - ``bandpass_band_hz = "auto"``: the twin's band-pass carried over to the measured structure.
   The twin's band (10-60 Hz) spans ``BAND_REL`` = (10/28, 60/28) times its 28 Hz mode; the
   automatic band spans the same ratios of the dominant resonance
@@ -18,15 +27,21 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from ..analysis.modes import dominant_mode
 from ..nyquist_fractions import EXCITE_TOP
 from ..options import AUTO
 from .errors import IdentificationError
 
-__all__ = ["BAND_REL", "resolve_frequency_bands", "auto_bandpass_band"]
+__all__ = ["BAND_REL", "BAND_RUN_LINES", "resolve_frequency_bands", "usable_band_top",
+           "auto_bandpass_band"]
 
 #: the twin's band-pass edges relative to its 28 Hz mode
 BAND_REL = (10.0 / 28.0, 60.0 / 28.0)
+#: consecutive reliable lines that can end the automatic fit band: noise-only lines pass
+#: coherence_min by chance (a few per cent of them), ten in a row practically never
+BAND_RUN_LINES = 10
 
 
 def resolve_frequency_bands(opts, fs_hz: float):
@@ -40,6 +55,45 @@ def resolve_frequency_bands(opts, fs_hz: float):
             f"[identify] fit_f_min_hz = {opts.fit_f_min_hz:g} Hz must lie below fit_f_max_hz = "
             f"{fit_max:g} Hz (\"auto\": {EXCITE_TOP:g} of fs = {fs_hz:g} Hz)")
     return replace(opts, f_max_hz=f_max, fit_f_max_hz=fit_max)
+
+
+def usable_band_top(freq_hz, coherence, opts) -> float | None:
+    """The top of the band the data support [Hz] (``fit_f_max_hz = "auto"``).
+
+    Parameters
+    ----------
+    freq_hz : array_like, shape (nf,)
+        The FRF's lines.
+    coherence : array_like, shape (nf,) or (n, nf)
+        Per line (of each of ``n`` FRFs, e.g. the loops): coherence or signal-to-total ratio.
+    opts : IdentifyOptions
+        ``fit_f_min_hz``, ``f_max_hz``, ``coherence_min``, ``min_reliable_fraction``.
+
+    Returns
+    -------
+    float or None
+        The lowest over the FRFs of: the last line of the highest run of at least
+        :data:`BAND_RUN_LINES` consecutive reliable lines (``coherence >= coherence_min``) in
+        ``fit_f_min_hz .. f_max_hz`` such that at least ``min_reliable_fraction`` of the
+        lines from ``fit_f_min_hz`` up to it are reliable; ``None`` when an FRF has no such
+        run (the data support no band: the coherence check then refuses it).
+    """
+    f = np.asarray(freq_hz, float)
+    coh = np.atleast_2d(np.asarray(coherence, float))
+    sel = (f >= opts.fit_f_min_hz) & (f <= opts.f_max_hz)
+    f = f[sel]
+    tops = []
+    for c in coh[:, sel]:
+        ok = np.nan_to_num(c) >= opts.coherence_min
+        frac = np.cumsum(ok) / np.arange(1, ok.size + 1)
+        k = np.arange(ok.size)
+        run = k - np.maximum.accumulate(np.where(ok, -1, k))  # reliable lines ending at k
+        ends = ok & (run >= BAND_RUN_LINES) & (frac >= opts.min_reliable_fraction)
+        ends &= np.append(~ok[1:], True)  # the run's last line
+        if not ends.any():
+            return None
+        tops.append(f[np.flatnonzero(ends)[-1]])
+    return float(min(tops)) if tops else None
 
 
 def auto_bandpass_band(models, opts, fs_hz: float) -> tuple[tuple, float]:

@@ -19,6 +19,7 @@ import numpy as np
 import control
 
 from ..options import AUTO
+from .bands import usable_band_top
 from .errors import IdentificationError
 from .options import IdentifyOptions
 from .resonances import find_resonances, half_power_zeta
@@ -234,17 +235,39 @@ def _drop_cancelled(freq, H, w, G, na, cost, opts: IdentifyOptions):
     return G, na, na
 
 
-def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> ConfigFit:
-    """The fit of one configuration's FRF (see :class:`ConfigFit`)."""
+def _band_hint(freq, coh, opts: IdentifyOptions) -> str:
+    """What to set when too few lines of the fit band are reliable: the band the data support
+    (:func:`rrrvib.ident.bands.usable_band_top`) where there is one."""
+    top = usable_band_top(freq, coh, opts)
+    if top is not None and opts.fit_f_min_hz < top < opts.fit_f_max_hz:
+        return (f"set [identify] fit_f_max_hz = {np.floor(top):g} (the lines up to there are "
+                "reliable; \"auto\" finds it), or lower coherence_min or min_reliable_fraction")
+    return ("narrow [identify] fit_f_min_hz .. fit_f_max_hz to the band the excitation "
+            "reaches, or lower coherence_min or min_reliable_fraction")
+
+
+def _estimator_hint(estimator: str) -> str:
+    """The estimator to try when a fit misses a local polynomial estimate: its polynomial,
+    over ``2 lpm_bandwidth + 1`` lines, cannot follow a resonance narrower than a few lines
+    (a 1024-sample record of modes of 0.25-0.4 Hz bandwidth at 0.98 Hz lines: peaks 17 dB
+    low), where a local rational model follows it between lines."""
+    if estimator != "lpm":
+        return ""
+    return ("; a resonance narrower than a few lines is smeared by the local polynomial: set "
+            "[identify] estimator = \"lrm\" (the default for imported data)")
+
+
+def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions,
+                estimator: str = "lpm") -> ConfigFit:
+    """The fit of one configuration's FRF (see :class:`ConfigFit`); ``estimator`` (the
+    FRF's, as in ``identify``'s ``channels``) only shapes the messages."""
     reliable = (coh >= opts.coherence_min) & band
     frac = reliable.sum() / max(1, band.sum())
     if frac < opts.min_reliable_fraction:
         raise IdentificationError(
             f"{name}: coherence too low to fit: {100 * frac:.0f} % of the lines in "
             f"{opts.fit_f_min_hz:g}-{opts.fit_f_max_hz:g} Hz have coherence >= {opts.coherence_min:g} "
-            f"(need {100 * opts.min_reliable_fraction:.0f} %): narrow [identify] fit_f_min_hz .. "
-            f"fit_f_max_hz to the band the excitation reaches, or lower coherence_min or "
-            f"min_reliable_fraction")
+            f"(need {100 * opts.min_reliable_fraction:.0f} %): {_band_hint(freq, coh, opts)}")
     auto = opts.fit_na == AUTO
     with np.errstate(divide="ignore", invalid="ignore"):
         rel_sigma = np.where(np.abs(H) > 0, np.sqrt(np.maximum(var, 0.0)) / np.abs(H), np.inf)
@@ -291,7 +314,8 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions) -> Co
             f"{fit.excess_db:.1f} dB beyond its noise at {at:.4g} Hz, more than [identify] "
             f"fit_error_max_db = {opts.fit_error_max_db:g}: raise fit_na and fit_nb (or set "
             "both to \"auto\"), narrow fit_f_min_hz .. fit_f_max_hz, or record longer "
-            f"(the lines are {np.median(np.diff(freq)):.3g} Hz apart)")
+            f"(the lines are {np.median(np.diff(freq)):.3g} Hz apart)"
+            f"{_estimator_hint(estimator)}")
     return fit
 
 

@@ -28,7 +28,7 @@ from ..signal import (accelerometer_bandpass, detect_period, fill_interleaved, f
                       frf_h1_mimo, frf_lpm, frf_lpm_mimo, frf_lrm, frf_periodic,
                       lpm_mimo_bandwidth, repetition_error)
 from ..options import AUTO
-from .bands import auto_bandpass_band, resolve_frequency_bands
+from .bands import auto_bandpass_band, resolve_frequency_bands, usable_band_top
 from .errors import IdentificationError
 from .fitting import _fit_config, _identify_axis
 from .options import IdentifyOptions
@@ -260,7 +260,9 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
         what = "excited axes" if ch.layout == "twin" else "experiments"
         raise IdentificationError(f"the excitation dataset holds {n_cfg} configurations and "
                                   f"{n_exp} {what}: nothing to identify (need >= 1 of each)")
+    auto_top = opts.fit_f_max_hz == AUTO  # resolved on configuration 1's FRFs
     opts = resolve_frequency_bands(opts, fs)
+    frf_opts = opts  # the estimates and record-length checks: the band before it is resolved
     if opts.f_max_hz >= fs / 2:
         raise IdentificationError(f"[identify] f_max_hz = {opts.f_max_hz} must be below Nyquist ({fs / 2} Hz)")
     rec = _Records(ch)
@@ -293,11 +295,20 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
                                       "configuration 1's (records of another length or period)")
         H[c, a_slice], coh[c, a_slice], var[c, a_slice] = Hc, cc, vc
 
+    def resolve_top():
+        """``fit_f_max_hz = "auto"``: the band configuration 1's loops support."""
+        nonlocal opts, band
+        top = usable_band_top(freq, np.stack([coh[0, a, o] for _, a, o in loops]), opts)
+        if top is not None and top > opts.fit_f_min_hz:
+            opts = replace(opts, fit_f_max_hz=top)
+            band = (freq >= opts.fit_f_min_hz) & (freq <= opts.fit_f_max_hz)
+
     def submit(c, loop):
         name, a, o = loop
         what = f"axis {name}" if rec.twin else f"loop {name}"
         fits[name, c] = pool.submit(_fit_config, freq, H[c, a, o], coh[c, a, o], var[c, a, o],
-                                    band, f"configuration {c + 1} {what}", opts)
+                                    band, f"configuration {c + 1} {what}", opts,
+                                    _estimator_name(ch, period, frf_opts))
 
     try:
         for c in range(n_cfg):
@@ -305,7 +316,7 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
                 for e, i in enumerate(ch.drives):
                     u = ch.u[c, e, :, i]
                     rec.check_input(u, c, e, i)
-                    _check_length(len(u), rec.name(c, e), fs, opts, period)
+                    _check_length(len(u), rec.name(c, e), fs, frf_opts, period)
                     rec.check_outputs(ch.y[c, e], c, e)
                     if period:
                         f, Hc, cc, vc = _periodic(u[None, :, None], ch.y[c, e][None], fs,
@@ -314,24 +325,31 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
                     else:
                         f, Hc, cc, vc = estimate_frf(u, ch.y[c, e], fs, opts)
                     store(c, e, f, Hc.T, cc.T, vc.T)
-                    for loop in loops:
-                        if loop[1] == e:
-                            submit(c, loop)
+                    if not (auto_top and c == 0):  # else after the band (below)
+                        for loop in loops:
+                            if loop[1] == e:
+                                submit(c, loop)
                     done += 1
                     if progress:
                         progress(done, total)
+                if auto_top and c == 0:
+                    resolve_top()
+                    for loop in loops:
+                        submit(c, loop)
                 continue
             u, y = np.asarray(ch.u[c]), np.asarray(ch.y[c])
             for i in driven:
                 rec.check_input(u[:, :, i], c, None, i)
             for e in range(n_exp):
                 rec.check_outputs(y[e], c, e)
-            _check_length(u.shape[1], rec.name(c), fs, opts, period)
+            _check_length(u.shape[1], rec.name(c), fs, frf_opts, period)
             if period:
                 f, Hc, cc, vc = _periodic(u, y, fs, period, opts, rec.name(c))
             else:
-                f, Hc, cc, vc = _mimo(u, y, fs, opts, rec.name(c))
+                f, Hc, cc, vc = _mimo(u, y, fs, frf_opts, rec.name(c))
             store(c, slice(None), f, *(x.transpose(2, 1, 0) for x in (Hc, cc, vc)))
+            if auto_top and c == 0:
+                resolve_top()
             for loop in loops:
                 submit(c, loop)
             done += n_exp
@@ -346,7 +364,7 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
             opts = replace(opts, bandpass_band_hz=band_hz, bandpass_transition_hz=t)
         out = {"filter": design_filter(opts, fs), "freq_hz": freq, "H": H, "coherence": coh,
                "variance": var, "axes": list(ch.loop_names), "options": opts,
-               "channels": _channel_info(ch, loops, period, opts), **per_loop}
+               "channels": _channel_info(ch, loops, period, frf_opts), **per_loop}
     finally:  # after a failure: wait for the running fit (its warnings belong to this call)
         pool.shutdown(wait=True, cancel_futures=True)
     return out
@@ -379,14 +397,19 @@ def _mimo(u, y, fs, opts, name):
     return f, Hc, cc, vc
 
 
+def _estimator_name(ch: Channels, period: int, opts: IdentifyOptions) -> str:
+    """The FRF estimator the records get: "periodic", the configured one, or the multi-input
+    one (:func:`mimo_estimator`)."""
+    if period:
+        return "periodic"
+    if ch.drives is not None:
+        return opts.estimator
+    return mimo_estimator(np.shape(ch.u)[2], len(ch.driven_inputs), ch.n_exp, ch.fs_hz, opts)
+
+
 def _channel_info(ch: Channels, loops, period: int, opts: IdentifyOptions) -> dict:
     d = list(ch.driven_inputs)
-    if period:
-        estimator = "periodic"
-    elif ch.drives is not None:
-        estimator = opts.estimator
-    else:
-        estimator = mimo_estimator(np.shape(ch.u)[2], len(d), ch.n_exp, ch.fs_hz, opts)
+    estimator = _estimator_name(ch, period, opts)
     return {"inputs": [ch.input_names[i] for i in d],
             "input_kinds": [ch.input_kinds[i] for i in d],
             "input_units": [ch.input_units[i] for i in d],

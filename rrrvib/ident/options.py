@@ -13,9 +13,12 @@ FREQ_MAX_HZ = 1e6
 #: largest fit order
 ORDER_MAX = 40
 #: what imported data (``excite`` source "import") take for keys its configuration leaves
-#: out: orders from the resonances in the data instead of the twin's structure
+#: out: orders from the resonances in the data instead of the twin's structure, bands from the
+#: data, and the local rational estimator for random excitation (a local polynomial cannot
+#: follow a resonance narrower than its lines: on a 1024-sample record it misses lightly damped
+#: peaks by up to 17 dB, the rational model by 0.04 dB)
 IMPORT_DEFAULTS = {"fit_nb": AUTO, "fit_na": AUTO, "bandpass_band_hz": AUTO, "f_max_hz": AUTO,
-                   "fit_f_max_hz": AUTO}
+                   "fit_f_max_hz": AUTO, "estimator": "lrm"}
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,8 @@ class IdentifyOptions(Options):
     #: a fit fails when its misfit beyond the lines' 3-sigma noise exceeds this [dB]
     fit_error_max_db: float = option(3.0, lo=0.0, lo_open=True, hi=200.0)
     fit_f_min_hz: float = option(10.0, lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
-    #: "auto": f_max_hz (the default for imported data)
+    #: "auto": the top of the band the data support, at most f_max_hz
+    #: (:func:`rrrvib.ident.bands.usable_band_top`; the default for imported data)
     fit_f_max_hz: float | str = auto_option(300.0, kind="float", lo=0.0, lo_open=True,
                                             hi=FREQ_MAX_HZ)
     fit_weight: str = option("variance", choices=("variance", "coherence", "none"))
