@@ -96,6 +96,7 @@ def test_band_where_the_response_leaves_the_noise(name):
     mode of the truth."""
     case = _corpus(name)
     res = identify(case_channels(case, period=case.period or 0), _import_opts())
+    assert res["channels"]["estimator"] == ("periodic" if case.period else "lpm")
     top = res["options"].fit_f_max_hz
     assert case.model.freq_hz.max() < top < 0.1 * case.fs_hz
     df, dz, found = _mode_errors(case, res)
@@ -115,7 +116,8 @@ def test_explicit_band_is_honoured_and_a_refusal_names_the_value():
 def test_short_record_identifies_with_the_local_rational_estimate():
     """1024 samples at 1000 Hz (0.98 Hz lines) of modes with 0.25-0.4 Hz half-power bands:
     the local polynomial misses the peaks (refused, naming the estimator to set), the local
-    rational estimate, the imported data's default, recovers the modes."""
+    rational estimate, which "auto" (the imported data's default) turns to, recovers the
+    modes."""
     case = _corpus("siso_short_random_asc")
     ch = case_channels(case)
     res = identify(ch, _import_opts())
@@ -125,6 +127,14 @@ def test_short_record_identifies_with_the_local_rational_estimate():
     with pytest.raises(IdentificationError,
                        match=r"fit_error_max_db = 3.*estimator = \"lrm\""):
         identify(ch, _import_opts(estimator="lpm"))
+
+
+def test_auto_estimator_keeps_the_local_polynomial_where_its_fit_matches():
+    case = _corpus("siso_random_csv_6digits")
+    res = identify(case_channels(case), _import_opts())
+    assert res["channels"]["estimator"] == "lpm" and res["options"].estimator == "lpm"
+    df, dz, found = _mode_errors(case, res)
+    assert found == case.model.freq_hz.size and df < F_TOL and dz < Z_TOL
 
 
 def test_twin_defaults_keep_their_band_and_estimator():

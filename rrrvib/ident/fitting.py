@@ -20,7 +20,7 @@ import control
 
 from ..options import AUTO
 from .bands import usable_band_top
-from .errors import IdentificationError
+from .errors import FitMisfitError, IdentificationError
 from .options import IdentifyOptions
 from .resonances import find_resonances, half_power_zeta
 from .tf_fit import fit_tf, frf_weight, modal_parameters
@@ -254,7 +254,8 @@ def _estimator_hint(estimator: str) -> str:
     if estimator != "lpm":
         return ""
     return ("; a resonance narrower than a few lines is smeared by the local polynomial: set "
-            "[identify] estimator = \"lrm\" (the default for imported data)")
+            "[identify] estimator = \"lrm\" (or \"auto\", the default for imported data: "
+            "\"lrm\" where \"lpm\" misses)")
 
 
 def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions,
@@ -309,13 +310,13 @@ def _fit_config(freq, H, coh, var, band, name: str, opts: IdentifyOptions,
                     np.abs(H / g - 1.0), np.sqrt(np.maximum(var, 0.0)) / np.abs(g), reliable)
     if fit.excess_db > opts.fit_error_max_db:
         at = freq[reliable][int(np.argmax(excess))]
-        raise IdentificationError(
+        raise FitMisfitError(
             f"{name}: the fit (nb = {nb}, na = {na}, {f_m.size} modes) misses the FRF by "
             f"{fit.excess_db:.1f} dB beyond its noise at {at:.4g} Hz, more than [identify] "
             f"fit_error_max_db = {opts.fit_error_max_db:g}: raise fit_na and fit_nb (or set "
             "both to \"auto\"), narrow fit_f_min_hz .. fit_f_max_hz, or record longer "
             f"(the lines are {np.median(np.diff(freq)):.3g} Hz apart)"
-            f"{_estimator_hint(estimator)}")
+            f"{_estimator_hint(estimator)}", estimator)
     return fit
 
 

@@ -29,7 +29,7 @@ from ..signal import (accelerometer_bandpass, detect_period, fill_interleaved, f
                       lpm_mimo_bandwidth, repetition_error)
 from ..options import AUTO
 from .bands import auto_bandpass_band, resolve_frequency_bands, usable_band_top
-from .errors import IdentificationError
+from .errors import FitMisfitError, IdentificationError
 from .fitting import _fit_config, _identify_axis
 from .options import IdentifyOptions
 
@@ -226,8 +226,17 @@ def _driven_records(ch: Channels, c: int) -> np.ndarray:
     return np.stack([u[e, :, i] for e, i in enumerate(ch.drives)])[:, :, None]
 
 
+#: ``estimator = "auto"``: the estimators tried in turn while the fit misses the FRF
+AUTO_ESTIMATORS = ("lpm", "lrm")
+
+
 def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
     """Identify every configuration and loop of an excitation dataset.
+
+    With ``opts.estimator = "auto"`` the records are estimated by each of
+    :data:`AUTO_ESTIMATORS` in turn until every fit matches its FRF (a fit that misses it,
+    :class:`~rrrvib.ident.errors.FitMisfitError`, moves on to the next one; the last one's
+    refusal is raised).
 
     Parameters
     ----------
@@ -251,6 +260,17 @@ def identify(data, opts: IdentifyOptions, *, progress=None) -> dict:
         ``G_nom``, ``nominal_index``, ``W_m``, ``rel_err`` (n_cfg, nf), ``reliable`` (n_cfg, nf)
         bool.
     """
+    if opts.estimator != AUTO:
+        return _identify(data, opts, progress)
+    for k, est in enumerate(AUTO_ESTIMATORS):
+        try:
+            return _identify(data, replace(opts, estimator=est), progress)
+        except FitMisfitError as exc:  # another estimator changes nothing for periodic data
+            if k == len(AUTO_ESTIMATORS) - 1 or exc.estimator != est:
+                raise
+
+
+def _identify(data, opts: IdentifyOptions, progress) -> dict:
     ch = data if isinstance(data, Channels) else twin_channels(
         data["fs_hz"], data["axes"], data["q_config_rad"], data["force_3_n"],
         data["accel_3_m_s2"])

@@ -14,11 +14,12 @@ FREQ_MAX_HZ = 1e6
 ORDER_MAX = 40
 #: what imported data (``excite`` source "import") take for keys its configuration leaves
 #: out: orders from the resonances in the data instead of the twin's structure, bands from the
-#: data, and the local rational estimator for random excitation (a local polynomial cannot
-#: follow a resonance narrower than its lines: on a 1024-sample record it misses lightly damped
-#: peaks by up to 17 dB, the rational model by 0.04 dB)
+#: data, and for random excitation the local polynomial estimator, the local rational one where
+#: the fit misses the first (a local polynomial cannot follow a resonance narrower than its
+#: lines: on a 1024-sample record it misses lightly damped peaks by up to 17 dB, the rational
+#: model by 0.04 dB)
 IMPORT_DEFAULTS = {"fit_nb": AUTO, "fit_na": AUTO, "bandpass_band_hz": AUTO, "f_max_hz": AUTO,
-                   "fit_f_max_hz": AUTO, "estimator": "lrm"}
+                   "fit_f_max_hz": AUTO, "estimator": AUTO}
 
 
 @dataclass(frozen=True)
@@ -35,7 +36,9 @@ class IdentifyOptions(Options):
     bandpass_transition_hz: float = option(0.0, lo=0.0, hi=FREQ_MAX_HZ)
     bandpass_highpass_hz: float = option(3.0, lo=0.0, hi=FREQ_MAX_HZ)   # 0: no extra high-pass
     bandpass_highpass_order: int = option(2, lo=1, hi=16)
-    estimator: str = option("lpm", choices=("lpm", "lrm", "h1"))
+    #: "auto": "lpm", and "lrm" for the records whose local polynomial estimate the fit
+    #: misses (the default for imported data)
+    estimator: str = option("lpm", choices=("lpm", "lrm", "h1", AUTO))
     f_min_hz: float = option(2.0, lo=0.0, hi=FREQ_MAX_HZ)
     #: "auto": EXCITE_TOP (0.45) of the sampling rate (the default for imported data)
     f_max_hz: float | str = auto_option(400.0, kind="float", lo=0.0, lo_open=True, hi=FREQ_MAX_HZ)
