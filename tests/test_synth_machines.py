@@ -175,3 +175,26 @@ def test_band_pass_that_misses_the_mode_is_refused_with_the_key_named():
                                           r"again with \[identify\] bandpass_band_hz around it "
                                           r"\(e.g. \[43, 257\]\)$"):
         check_filter_passes_mode(F, 1000.0, 120.0, "tip")
+
+
+def test_a_plant_far_from_unit_gain_is_designed_in_the_twins_numbers():
+    # the 80 Hz velocity machine read as a displacement sensor with a 1e-6 gain: the design
+    # is posed on P / c (c the gain relative to the twin's) and is the same loop
+    model, fs, mode, unit = MACHINES["torque to velocity at 2000 Hz"]
+    G = modal_tf(model)
+    designs = {}
+    for k in (1.0, 1e-6):
+        ident = modal_identification(k * G, fs, unit=unit)
+        designs[k] = design_axes(ident, SynthOptions(), Specs())["tip"]
+    a, b = designs[1.0], designs[1e-6]
+    assert b.info["plant_scale"] == pytest.approx(1e-6 * a.info["plant_scale"], rel=1e-9)
+    assert [s["engine"] for s in b.info["steps"]] == ["ipm"] * 4  # no step needs Clarabel
+    assert b.gamma == pytest.approx(a.gamma, rel=1e-3)
+    # the compensator is 1e6 times stronger, the loop the same
+    f = np.geomspace(5.0, 0.45 * fs, 400)
+    from rrrvib.analysis.freqresp import freqresp_points
+
+    La = freqresp_points(a.K_impl, f) * 1.0
+    Lb = freqresp_points(b.K_impl, f) * 1e-6
+    np.testing.assert_allclose(Lb, La, rtol=2e-2, atol=1e-3 * np.max(np.abs(La)))
+    assert b.verification["measured"][0]["passed"]

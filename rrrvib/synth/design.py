@@ -232,12 +232,16 @@ def _weights(opts: SynthOptions, mode_hz, W_m, fs_hz, tustin=None):
 
 
 def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
-                      G_set=None, *, mode_hint_hz: float | None = None
-                      ) -> tuple[ct.StateSpace, dict]:
+                      G_set=None, *, mode_hint_hz: float | None = None,
+                      plant_scale: float = 1.0) -> tuple[ct.StateSpace, dict]:
     """The weighted mixed-sensitivity plant the H-infinity synthesis solves.
 
     ``opts`` is the ``[synth]`` table (default: every default); the first mode is the pole
     pair of ``G_nom`` nearest to ``mode_hint_hz`` (default ``[specs] mode_hz``'s default).
+    ``plant_scale = c`` poses the same problem in the control ``u_n = c u``: the plant ``P / c``,
+    ``W_u / c`` and ``force_gain c`` (every closed-loop channel, and so gamma, unchanged); the
+    synthesis then returns ``c K``. A plant far from unit gain (a displacement in m per N, say
+    1e-6) is so brought to the twin's numbers, which the LMI solvers need.
 
     Returns ``(gp, parts)``: ``gp`` discrete (``method = "discrete"``) or continuous, inputs
     ``[w..., u]``, outputs ``[z..., y]`` with one measurement and one control; ``parts`` holds
@@ -264,16 +268,22 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None 
     P_d = discretize_plant(G_nom, dt, opts.delay_samples)
     if opts.method == "discrete":
         wd = [bilinear_c2d(ct.ss(W), alpha, dt) for W in (W_p, W_u, W_t)]
-        gp = mixed_sensitivity_plant(P_d, F_d, *wd, force_gain=opts.force_gain,
+        c = float(plant_scale)
+        gp = mixed_sensitivity_plant(P_d * (1.0 / c) if c != 1.0 else P_d, F_d, wd[0],
+                                     wd[1] * (1.0 / c) if c != 1.0 else wd[1], wd[2],
+                                     force_gain=opts.force_gain * c,
                                      noise_gain=opts.noise_gain)
     else:
         if opts.delay_samples:
             raise ConfigError("[synth] delay_samples needs method = 'discrete'")
         F_c = bilinear_d2c(F_d, 2.0 / dt)
-        gp = mixed_sensitivity_plant(G_nom, F_c, ct.ss(W_p), ct.ss(W_u), ct.ss(W_t),
-                                     force_gain=opts.force_gain, noise_gain=opts.noise_gain)
+        c = float(plant_scale)
+        gp = mixed_sensitivity_plant(G_nom * (1.0 / c) if c != 1.0 else G_nom, F_c, ct.ss(W_p),
+                                     ct.ss(W_u) * (1.0 / c) if c != 1.0 else ct.ss(W_u),
+                                     ct.ss(W_t), force_gain=opts.force_gain * c,
+                                     noise_gain=opts.noise_gain)
     return gp, {"G_nom": G_nom, "mode_hz": mode_hz, "mode_zeta": mode_zeta, "W_p": W_p,
-                "W_u": W_u, "W_t": W_t, "F_d": F_d, "P_d": P_d}
+                "W_u": W_u, "W_t": W_t, "F_d": F_d, "P_d": P_d, "plant_scale": float(plant_scale)}
 
 
 def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
@@ -343,14 +353,17 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
     solver = solver or opts.solver
     dt = 1.0 / float(fs_hz)
     say("building generalized plant")
-    gp, parts = generalized_plant(G_nom, F_ba, W_m, fs_hz, opts, G_set, mode_hint_hz=specs.mode_hz)
+    # the synthesis in the twin's numbers: the plant divided by its gain relative to the twin's
+    gp, parts = generalized_plant(G_nom, F_ba, W_m, fs_hz, opts, G_set, mode_hint_hz=specs.mode_hz,
+                                  plant_scale=basis.gain_ratio)
+    scale = parts["plant_scale"]
     G_nom, mode_hz, mode_zeta = parts["G_nom"], parts["mode_hz"], parts["mode_zeta"]
     W_p, W_u, W_t, F_d, P_d = (parts[k] for k in ("W_p", "W_u", "W_t", "F_d", "P_d"))
     say(f"synthesis ({solver}, {gp.nstates} states)")
     engine = {"engine": opts.lmi_engine} if solver == "lmi" else {}
     K, _, gam, info = hinfsyn(gp, 1, 1, solver=solver, backoff=opts.backoff, **engine)
-    K = ct.ss(K)
-    info = dict(info, full_order=int(K.nstates))
+    K = ct.ss(K) if scale == 1.0 else ct.ss(K) * (1.0 / scale)
+    info = dict(info, full_order=int(K.nstates), plant_scale=scale)
 
     alpha_mode = _prewarp_alpha(mode_hz, dt)
     if opts.method == "discrete":
@@ -368,7 +381,7 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
 
     say("verifying")
     result = _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts, specs, mode_hz, G_set, dt,
-                     basis.cl_band_hz)
+                     basis.cl_band_hz, scale)
     checks = result.pop("specs")
     if measured is not None:
         rows = _judge_measured(K_impl, measured, specs, mode_hz)
@@ -409,7 +422,7 @@ def _judge_measured(K_impl, measured, specs: Specs, mode_hz: float) -> list[dict
 
 
 def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, specs: Specs,
-            mode_hz, G_set, dt, cl_band_hz=CL_BAND_HZ) -> dict:
+            mode_hz, G_set, dt, cl_band_hz=CL_BAND_HZ, plant_scale: float = 1.0) -> dict:
     nominal = loop_checks(K_impl, P_d, mode_hz)
     if not nominal["stable"]:
         raise SynthesisError("verification", "discrete loop with the nominal plant is unstable "
@@ -418,7 +431,7 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
            "loop_nyquist_stable": nominal["nyquist_stable"]}
     # the delivered controller on the synthesis problem, independently of the solver
     if gp.isdtime(strict=True):
-        K_syn = ct.ss(-1.0 * C_d)
+        K_syn = ct.ss(-1.0 * C_d) if plant_scale == 1.0 else ct.ss(-plant_scale * C_d)
         v = verify_controller(gp, K_syn, 1, 1, gam, rtol=1e-3)
         rec["genplant_check"] = v
         reduced = 0 < opts.reduce_order < int(gp.nstates)
@@ -465,8 +478,7 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
         mi = chk["margins"]
         perturbed.append(dict(desc, stable=chk["stable"], mode_freq_hz=fi, pm_deg=mi.pm_deg,
                               gm_db=mi.gm_db, s_mode_db=mi.s_at_db, s_max_db=mi.s_max_db,
-                              zeta_cl_min=min_dominant_zeta(closed_loop_modes(
-                                  Pd, K_impl, band_hz=cl_band_hz))))
+                              zeta_cl_min=_cl_min_zeta(Pd, K_impl, cl_band_hz)))
     rec["closed_loop_modes"] = cl = _closed_loop_record(P_d, K_impl, perturbed, cl_band_hz)
 
     specs = {
@@ -487,15 +499,33 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
                 specs=specs)
 
 
+def _cl_modes(P_d, K_impl, band_hz) -> list | None:
+    """:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`, or ``None`` when the closed
+    loop's eigenvectors are (nearly) dependent (compensator poles that duplicate the plant's):
+    its damping is then unknown, and the check fails rather than passes."""
+    try:
+        return closed_loop_modes(P_d, K_impl, band_hz=band_hz)
+    except ValueError:
+        return None
+
+
+def _cl_min_zeta(P_d, K_impl, band_hz) -> float:
+    """Smallest damping of the dominant closed-loop modes; ``-inf`` when not computable."""
+    modes = _cl_modes(P_d, K_impl, band_hz)
+    return -np.inf if modes is None else min_dominant_zeta(modes)
+
+
 def _closed_loop_record(P_d, K_impl, perturbed, band_hz=CL_BAND_HZ) -> dict:
     """The dominant closed-loop modes (force -> tip) of the nominal loop and the smallest
     damping ratio over the nominal and the set's models
     (:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`)."""
-    nominal = dominant_modes(closed_loop_modes(P_d, K_impl, band_hz=band_hz))
-    nom_zeta = min_dominant_zeta(nominal)
+    modes = _cl_modes(P_d, K_impl, band_hz)
+    nominal = dominant_modes(modes or [])
+    nom_zeta = -np.inf if modes is None else min_dominant_zeta(nominal)
     set_zeta = [p["zeta_cl_min"] for p in perturbed if "set_index" in p]
     zetas = np.array([nom_zeta, *set_zeta], float)
-    # a loop without a dominant mode in the band has nothing to ring: NaN does not count
+    # a loop without a dominant mode in the band has nothing to ring: NaN does not count;
+    # -inf (damping not computable) does, and fails the check
     min_zeta = float(np.nanmin(zetas)) if np.any(np.isfinite(zetas)) else float("inf")
     return {"band_hz": list(band_hz), "dominance_min": CL_DOMINANCE_MIN,
             "nominal": [m.as_dict() for m in nominal], "nominal_min_zeta": nom_zeta,

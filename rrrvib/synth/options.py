@@ -81,7 +81,7 @@ class SynthOptions(Options):
     #: W_t: real zero/pole pairs of an upper bound of |W_m| (0: W_m as identified)
     wt_order: int = option(2, lo=0, hi=20)
     #: weight of the force disturbance at the plant input [N] (the twin's: 0.15)
-    force_gain: float | str = auto_option(kind="float", lo=0.0, hi=1e6)
+    force_gain: float | str = auto_option(kind="float", lo=0.0, hi=1e12)
     #: weight of a sensor-noise input on the measurement (0: none)
     noise_gain: float = option(0.0, lo=0.0, hi=1e6)
     #: accept a design whose loop fails a [specs] limit on a measured FRF (the verdict says so)

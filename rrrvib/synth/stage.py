@@ -62,7 +62,9 @@ def design_axes(ident: IdentResult, opts: SynthOptions, specs: Specs) -> dict:
         except ConfigError:
             raise
         except ValueError as exc:  # SynthesisError and numerical failures
-            raise SynthStageError(f"axis {axis}: {str(exc).splitlines()[0]}") from None
+            hint = (f"; set [synth] solver = \"riccati\" (needs slycot: pip install slycot)"
+                    if getattr(exc, "kind", "") == "solver" and opts.solver == "lmi" else "")
+            raise SynthStageError(f"axis {axis}: {str(exc).splitlines()[0]}{hint}") from None
         if source == "import" and measured and _variants_apply(opts):
             designs[axis] = _first_passing(designs[axis], design)
         if not is_verified(designs[axis].verification):
