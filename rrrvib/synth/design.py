@@ -526,7 +526,8 @@ def _closed_loop_record(P_d, K_impl, perturbed, band_hz=CL_BAND_HZ) -> dict:
     zetas = np.array([nom_zeta, *set_zeta], float)
     # a loop without a dominant mode in the band has nothing to ring: NaN does not count;
     # -inf (damping not computable) does, and fails the check
-    min_zeta = float(np.nanmin(zetas)) if np.any(np.isfinite(zetas)) else float("inf")
+    counted = zetas[~np.isnan(zetas)]
+    min_zeta = float(np.min(counted)) if counted.size else float("inf")
     return {"band_hz": list(band_hz), "dominance_min": CL_DOMINANCE_MIN,
             "nominal": [m.as_dict() for m in nominal], "nominal_min_zeta": nom_zeta,
             "set_min_zeta": set_zeta, "min_zeta": min_zeta}

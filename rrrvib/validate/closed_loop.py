@@ -16,7 +16,12 @@ __all__ = ["annotate_zeta_cl_min", "closed_loop_min_zeta"]
 
 
 def _zeta(G, K_impl, delay_samples):
-    z = min_dominant_zeta(closed_loop_modes(G, K_impl, delay_samples=delay_samples))
+    """The smallest dominant damping, ``None`` without a dominant mode or when the closed
+    loop's eigenvectors are (nearly) dependent (its modes then not computable)."""
+    try:
+        z = min_dominant_zeta(closed_loop_modes(G, K_impl, delay_samples=delay_samples))
+    except ValueError:
+        return None
     return None if not np.isfinite(z) else float(z)
 
 
