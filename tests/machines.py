@@ -32,12 +32,7 @@ def modal_model(freq_hz, zeta, phi_in, phi_out, kind="acceleration", input_kind=
 
 def modal_tf(model: ModalModel, i_in: int = 0, i_out: int = 0) -> ct.TransferFunction:
     """The exact continuous transfer function ``output i_out / input i_in`` of ``model``."""
-    out = None
-    for k in range(model.freq_hz.size):
-        a, b, c, d = model._mode_ss(k)
-        sec = ct.ss(a, b[:, [i_in]], c[[i_out]], d[[i_out]][:, [i_in]])
-        out = sec if out is None else ct.parallel(out, sec)
-    return ct.tf(ct.minreal(out, verbose=False))
+    return model.transfer_function(i_in, i_out)
 
 
 def resonance(freq_hz: float, zeta: float, gain: float, kind: str = "acceleration"):

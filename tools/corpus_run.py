@@ -54,6 +54,26 @@ def _mode_errors(ident_path, truth) -> dict:
     return out
 
 
+def _true_loop_poles(d: Path, case) -> dict:
+    """Per loop, the largest closed-loop pole magnitude of the compensator on the case's true
+    modal plant (ZOH at the case's rate): the oracle of the verdict on the measured FRF."""
+    import control as ct
+
+    from rrrvib.analysis.loop import closed_loop_poles
+    from rrrvib.analysis.lti import discretize_plant
+    from rrrvib.io.ident_file import read_ident
+    from rrrvib.io.synth_file import read_synth
+
+    ident, synth = read_ident(d / "ident.h5"), read_synth(d / "synth.h5")
+    out = {}
+    for loop, c in synth.controllers.items():
+        i = list(ident.axes).index(loop)
+        G = case.model.transfer_function(int(ident.loop_input[i]), int(ident.loop_output[i]))
+        P_d = discretize_plant(ct.ss(G), 1.0 / case.fs_hz)
+        out[loop] = float(np.max(np.abs(closed_loop_poles(P_d, c.K_impl))))
+    return out
+
+
 def run_case(name: str, root: Path) -> dict:
     case_kw, write_kw = CASES[name]
     d = root / name
@@ -72,6 +92,8 @@ def run_case(name: str, root: Path) -> dict:
                       "stdout_tail": out.strip().splitlines()[-12:]}
         if stage == "identify" and rc == 0:
             row["modes"] = _mode_errors(d / "ident.h5", truth)
+        if stage == "synth" and rc == 0:
+            row["true_plant_max_abs_z"] = _true_loop_poles(d, case)
         if rc != 0:
             break
     if (d / "validate.h5").exists() and row.get("validate", {}).get("rc") == 0:
@@ -100,6 +122,9 @@ def main(argv=None) -> int:
             worst_z = max((abs(x[2]) for x in m["modes"]), default=float("nan"))
             print(f"    loop {loop}: {m['n_found']}/{m['n_true']} modes, worst |df| {worst_f:.3f} %,"
                   f" worst |dzeta| {worst_z:.1f} %")
+        for loop, z in r.get("true_plant_max_abs_z", {}).items():
+            print(f"    loop {loop}: closed loop on the true plant max |z| {z:.6f} "
+                  f"({'stable' if z < 1.0 else 'UNSTABLE'})")
         if r[last]["rc"] != 0:
             print(f"    {last}: {r[last]['message']}")
     if a.json:

@@ -113,6 +113,18 @@ class ModalModel:
                 c[o, p] = g
         return a, b, c, d
 
+    def transfer_function(self, i_in: int = 0, i_out: int = 0):
+        """The exact continuous ``control.TransferFunction`` output ``i_out`` / input
+        ``i_in`` (the modes in parallel, each its :meth:`_mode_ss`)."""
+        import control as ct
+
+        out = None
+        for k in range(self.freq_hz.size):
+            a, b, c, d = self._mode_ss(k)
+            sec = ct.ss(a, b[:, [i_in]], c[[i_out]], d[[i_out]][:, [i_in]])
+            out = sec if out is None else ct.parallel(out, sec)
+        return ct.tf(ct.minreal(out, verbose=False))
+
     def frf(self, f_hz) -> np.ndarray:
         """Continuous frequency response, shape ``(nf, n_out, n_in)``."""
         s = 2j * np.pi * np.asarray(f_hz, dtype=float)[:, None]
