@@ -118,3 +118,25 @@ def test_weights_the_user_set_get_no_variant():
     mine = design_axes(ident, replace(OPTS, wp_s_peak_db=-18.0), Specs())["tip"]
     assert mine.info["design_basis"]["variant"] == ""
     assert mine.info["weights_resolved"]["wu_shape"] == "notch"
+
+
+def test_variants_are_solved_by_the_ipm_alone(monkeypatch):
+    import rrrvib.synth.design as design_mod
+
+    G, fs, ident = corpus_identification("siso_random_csv")
+    mode = dominant_mode(G, (1.0, 0.45 * fs))
+    engines = []
+
+    def fake(*args, variant=None, **kw):
+        engines.append((variant.name if variant else "", args[4].lmi_engine))
+        d = _Design("v", [_row(variant is AUTO_VARIANTS[-1], pm_ok=False)])
+        d.mode_freq_hz = mode
+        return d
+
+    import rrrvib.synth.stage as stage
+
+    monkeypatch.setattr(design_mod, "design_compensator", fake)
+    monkeypatch.setattr(stage, "is_verified", lambda v: True)
+    kept = design_axes(ident, OPTS, Specs())["tip"]
+    assert engines == [("", "auto")] + [(v.name, "ipm") for v in AUTO_VARIANTS]
+    assert kept.specs["measured_frf"]["ok"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import click
@@ -53,7 +54,11 @@ def design_axes(ident: IdentResult, opts: SynthOptions, specs: Specs) -> dict:
         band = (float(np.min(ident.freq_hz)), float(np.max(ident.freq_hz))) \
             if ident.freq_hz is not None and np.size(ident.freq_hz) else None
         def design(variant=None):
-            return design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, opts, specs,
+            # a variant is an optional alternative: one the IPM cannot solve is skipped rather
+            # than handed to Clarabel (tens of seconds at these orders)
+            o = replace(opts, lmi_engine="ipm") if variant is not None and \
+                opts.lmi_engine == "auto" else opts
+            return design_compensator(m.G_nom, ident.F_ba, m.W_m, ident.fs_hz, o, specs,
                                       G_set=m.fits, source=source, band_hz=band,
                                       measured=measured, variant=variant)
 
