@@ -27,8 +27,8 @@ import control as ct
 
 from .lti import discretize_plant, is_discrete, ss_matrices
 
-__all__ = ["ClosedLoopMode", "closed_loop_modes", "dominant_modes", "min_dominant_zeta",
-           "CL_BAND_HZ", "CL_DOMINANCE_MIN"]
+__all__ = ["ClosedLoopMode", "closed_loop_modes", "closed_loop_modes_if_computable",
+           "dominant_modes", "min_dominant_zeta", "CL_BAND_HZ", "CL_DOMINANCE_MIN"]
 
 #: Band of the tip's ringing that the closed-loop damping is judged in [Hz].
 CL_BAND_HZ = (15.0, 60.0)
@@ -150,6 +150,17 @@ def closed_loop_modes(G, K_impl, *, band_hz=CL_BAND_HZ, dominance_min: float = C
 def dominant_modes(modes) -> list[ClosedLoopMode]:
     """The dominant modes of a :func:`closed_loop_modes` list."""
     return [m for m in modes if m.dominant]
+
+
+def closed_loop_modes_if_computable(G, K_impl, **kw) -> list | None:
+    """:func:`closed_loop_modes`, or ``None`` when the closed-loop state matrix is (nearly)
+    defective (compensator poles that duplicate the plant's): the modes are then unknown."""
+    try:
+        return closed_loop_modes(G, K_impl, **kw)
+    except ValueError as exc:
+        if "defective" not in str(exc):
+            raise
+        return None
 
 
 def min_dominant_zeta(modes) -> float:

@@ -23,8 +23,8 @@ from .loop import loop_points
 from .margins import sensitivity_at_db
 from .nyquist import nyquist_check, worst_step
 
-__all__ = ["measured_mode_hz", "judge_measured", "refined_loop", "failed_checks",
-           "unresolved_nyquist"]
+__all__ = ["measured_mode_hz", "judge_measured", "refined_loop", "configuration_models",
+           "failed_checks", "unresolved_nyquist"]
 
 #: gaps where ``1 + L`` turns by more than this between two lines are filled [rad]
 REFINE_STEP_RAD = np.pi / 4
@@ -104,6 +104,13 @@ def judge_measured(name: str, freq_hz, P, K_impl, specs, *, mode_ref_hz: float,
     row["passed"] = bool(row["stable"] and all(v is not False for v in row["checks"].values()))
     row["mode_hz"] = mode
     return row, L
+
+
+def configuration_models(fits, n_cfg: int, G_nom=None) -> list:
+    """The model that fills the Nyquist gaps of each of ``n_cfg`` measured FRFs: the
+    configuration's own fit when ``fits`` holds one per configuration, else ``G_nom``."""
+    fits = list(fits or [])
+    return fits if len(fits) == n_cfg else [G_nom] * n_cfg
 
 
 def refined_loop(freq_hz, P, K_impl, model, reliable=None):

@@ -17,8 +17,9 @@ import scipy.signal as sps
 
 from ..errors import ConfigError
 from ..options import AUTO
-from ..analysis.closed_loop_modes import (CL_BAND_HZ, CL_DOMINANCE_MIN, closed_loop_modes,
-                                          dominant_modes, min_dominant_zeta)
+from ..analysis.closed_loop_modes import (CL_BAND_HZ, CL_DOMINANCE_MIN,
+                                          closed_loop_modes_if_computable, dominant_modes,
+                                          min_dominant_zeta)
 from ..analysis.freqresp import freqresp_points
 from ..analysis.grid import frequency_grid_hz
 from ..analysis.loop import closed_loop_poles
@@ -269,21 +270,24 @@ def generalized_plant(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None 
     if opts.method == "discrete":
         wd = [bilinear_c2d(ct.ss(W), alpha, dt) for W in (W_p, W_u, W_t)]
         c = float(plant_scale)
-        gp = mixed_sensitivity_plant(P_d * (1.0 / c) if c != 1.0 else P_d, F_d, wd[0],
-                                     wd[1] * (1.0 / c) if c != 1.0 else wd[1], wd[2],
-                                     force_gain=opts.force_gain * c,
+        gp = mixed_sensitivity_plant(_times(P_d, 1.0 / c), F_d, wd[0], _times(wd[1], 1.0 / c),
+                                     wd[2], force_gain=opts.force_gain * c,
                                      noise_gain=opts.noise_gain)
     else:
         if opts.delay_samples:
             raise ConfigError("[synth] delay_samples needs method = 'discrete'")
         F_c = bilinear_d2c(F_d, 2.0 / dt)
         c = float(plant_scale)
-        gp = mixed_sensitivity_plant(G_nom * (1.0 / c) if c != 1.0 else G_nom, F_c, ct.ss(W_p),
-                                     ct.ss(W_u) * (1.0 / c) if c != 1.0 else ct.ss(W_u),
-                                     ct.ss(W_t), force_gain=opts.force_gain * c,
-                                     noise_gain=opts.noise_gain)
+        gp = mixed_sensitivity_plant(_times(G_nom, 1.0 / c), F_c, ct.ss(W_p),
+                                     _times(ct.ss(W_u), 1.0 / c), ct.ss(W_t),
+                                     force_gain=opts.force_gain * c, noise_gain=opts.noise_gain)
     return gp, {"G_nom": G_nom, "mode_hz": mode_hz, "mode_zeta": mode_zeta, "W_p": W_p,
                 "W_u": W_u, "W_t": W_t, "F_d": F_d, "P_d": P_d, "plant_scale": float(plant_scale)}
+
+
+def _times(sys, k: float):
+    """``k sys``; ``sys`` itself for ``k = 1`` (the twin's problem, bit for bit)."""
+    return sys if k == 1.0 else sys * k
 
 
 def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None = None,
@@ -362,7 +366,7 @@ def design_compensator(G_nom, F_ba, W_m, fs_hz: float, opts: SynthOptions | None
     say(f"synthesis ({solver}, {gp.nstates} states)")
     engine = {"engine": opts.lmi_engine} if solver == "lmi" else {}
     K, _, gam, info = hinfsyn(gp, 1, 1, solver=solver, backoff=opts.backoff, **engine)
-    K = ct.ss(K) if scale == 1.0 else ct.ss(K) * (1.0 / scale)
+    K = _times(ct.ss(K), 1.0 / scale)
     info = dict(info, full_order=int(K.nstates), plant_scale=scale)
 
     alpha_mode = _prewarp_alpha(mode_hz, dt)
@@ -431,7 +435,7 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
            "loop_nyquist_stable": nominal["nyquist_stable"]}
     # the delivered controller on the synthesis problem, independently of the solver
     if gp.isdtime(strict=True):
-        K_syn = ct.ss(-1.0 * C_d) if plant_scale == 1.0 else ct.ss(-plant_scale * C_d)
+        K_syn = ct.ss((-plant_scale) * C_d)
         v = verify_controller(gp, K_syn, 1, 1, gam, rtol=1e-3)
         rec["genplant_check"] = v
         reduced = 0 < opts.reduce_order < int(gp.nstates)
@@ -499,19 +503,10 @@ def _verify(C_d, K_impl, F_d, P_d, G_nom, W_m, gp, gam, opts: SynthOptions, spec
                 specs=specs)
 
 
-def _cl_modes(P_d, K_impl, band_hz) -> list | None:
-    """:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`, or ``None`` when the closed
-    loop's eigenvectors are (nearly) dependent (compensator poles that duplicate the plant's):
-    its damping is then unknown, and the check fails rather than passes."""
-    try:
-        return closed_loop_modes(P_d, K_impl, band_hz=band_hz)
-    except ValueError:
-        return None
-
-
 def _cl_min_zeta(P_d, K_impl, band_hz) -> float:
-    """Smallest damping of the dominant closed-loop modes; ``-inf`` when not computable."""
-    modes = _cl_modes(P_d, K_impl, band_hz)
+    """Smallest damping of the dominant closed-loop modes; ``-inf`` when not computable (the
+    check then fails rather than passes)."""
+    modes = closed_loop_modes_if_computable(P_d, K_impl, band_hz=band_hz)
     return -np.inf if modes is None else min_dominant_zeta(modes)
 
 
@@ -519,7 +514,7 @@ def _closed_loop_record(P_d, K_impl, perturbed, band_hz=CL_BAND_HZ) -> dict:
     """The dominant closed-loop modes (force -> tip) of the nominal loop and the smallest
     damping ratio over the nominal and the set's models
     (:func:`rrrvib.analysis.closed_loop_modes.closed_loop_modes`)."""
-    modes = _cl_modes(P_d, K_impl, band_hz)
+    modes = closed_loop_modes_if_computable(P_d, K_impl, band_hz=band_hz)
     nominal = dominant_modes(modes or [])
     nom_zeta = -np.inf if modes is None else min_dominant_zeta(nominal)
     set_zeta = [p["zeta_cl_min"] for p in perturbed if "set_index" in p]

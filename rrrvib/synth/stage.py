@@ -135,21 +135,22 @@ def measured_frfs(ident, loop: str) -> list | None:
     configuration; reliable lines have coherence >= :data:`COHERENCE_MIN` (all lines without
     coherence); ``model`` is the configuration's fit (the nominal model when the fits are not
     one per configuration); ``None`` when the identification holds no FRF."""
+    from ..analysis.measured import configuration_models
+
     if ident.freq_hz is None or ident.H is None or not np.size(ident.freq_hz):
         return None
     f = np.asarray(ident.freq_hz, float)
     n_cfg = int(np.shape(ident.H)[0])
     coh = _loop_coherence(ident, loop)
     m = ident.models[loop]
-    fits = list(m.fits or [])
+    models = configuration_models(m.fits, n_cfg, m.G_nom)
     out = []
     for c in range(n_cfg):
         P = np.asarray(ident.frf(c, loop), complex)
         rel = np.isfinite(P) & (np.abs(P) > 0)
         if coh is not None:
             rel &= coh[c] >= COHERENCE_MIN
-        out.append((f"{loop}: config {c:02d}", f, P, rel,
-                    fits[c] if len(fits) == n_cfg else m.G_nom))
+        out.append((f"{loop}: config {c:02d}", f, P, rel, models[c]))
     return out
 
 

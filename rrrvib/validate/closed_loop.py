@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.closed_loop_modes import closed_loop_modes, min_dominant_zeta
+from ..analysis.closed_loop_modes import closed_loop_modes_if_computable, min_dominant_zeta
 
 __all__ = ["annotate_zeta_cl_min", "closed_loop_min_zeta"]
 
@@ -18,10 +18,8 @@ __all__ = ["annotate_zeta_cl_min", "closed_loop_min_zeta"]
 def _zeta(G, K_impl, delay_samples):
     """The smallest dominant damping, ``None`` without a dominant mode or when the closed
     loop's eigenvectors are (nearly) dependent (its modes then not computable)."""
-    try:
-        z = min_dominant_zeta(closed_loop_modes(G, K_impl, delay_samples=delay_samples))
-    except ValueError:
-        return None
+    modes = closed_loop_modes_if_computable(G, K_impl, delay_samples=delay_samples)
+    z = np.nan if modes is None else min_dominant_zeta(modes)
     return None if not np.isfinite(z) else float(z)
 
 

@@ -15,7 +15,7 @@ from ..analysis.freqresp import freqresp_points
 from ..analysis.judge import judge_loop
 from ..analysis.loop import closed_loop_poles, parametric_loop
 from ..analysis.lti import count_unstable_poles, discretize_plant
-from ..analysis.measured import judge_measured
+from ..analysis.measured import configuration_models, judge_measured
 from ..analysis.modes import mode_of
 from ..specs import Specs
 from ..axes import AXIS_INDEX
@@ -182,8 +182,7 @@ def _measured_set(axis, kind, name_of, frf, K, n_ol_K, opts, specs, mode_ref_hz,
     P_m = np.asarray(frf["H"], complex)[:, ai, ch]
     coh = np.asarray(frf["coherence"], float)[:, ai, ch]
     q_cfg = np.asarray(frf["q_config_rad"], float)
-    fits = list((frf.get("fits") or {}).get(axis) or [])
-    models = fits if len(fits) == P_m.shape[0] else [G_nom] * P_m.shape[0]
+    models = configuration_models((frf.get("fits") or {}).get(axis), P_m.shape[0], G_nom)
     rows, Ls, rel_all = [], [], []
     for i in range(P_m.shape[0]):
         r, L_i, rel = _judge_measured(name_of(i), kind, f_meas, P_m[i], coh[i], K, n_ol_K,
